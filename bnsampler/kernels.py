@@ -153,24 +153,29 @@ SERIAL_BELOW = 2048
 
 # ---------------------------------------------------------------------------------------------
 # Cell list: only pairs closer than r_max, found through a uniform m x m grid of cells of side
-# >= r_max / REACH. Points are sorted by cell (a counting sort, row-major). For each cell, the
-# points of its (2 REACH + 1)^2 neighbour cells are gathered into one contiguous buffer, and each
-# point of the cell runs the three loops of the all-pairs kernel over that buffer (distances and
-# bins vectorised; histogram scalar; force accumulation vectorised). Every point visits all its
-# neighbours (full shell): each unordered pair is seen from both ends, each end adds its own
-# force, and the pair is counted in the histogram from its lower sorted index only. No force is
-# written by two threads, so there are no private force buffers, no reduction and no atomics;
-# each F_i is summed in a fixed order (neighbour cells, then sorted points), so the result is
-# bit for bit the same for any thread count. REACH 2 was measured against 1 and 3 (fewer
-# candidates per point against more gathering) at 65536 and 262144 points, r_max 5-6 d_hex: 15-25 %
-# less CPU time than 1 (eval/results/kernels/bench_cells.md).
+# >= r_max / REACH. Points are sorted by cell (a counting sort, row-major). Half shell: each cell
+# is paired with itself and with a fixed forward half of its (2 REACH + 1)^2 - 1 neighbour cells
+# (same row ox = 1..REACH; rows oy = 1..REACH, ox = -REACH..REACH), so that every unordered cell
+# pair, and every unordered point pair, is visited exactly once (m >= 2 REACH + 1 makes the
+# offsets distinct mod m). The cell's points and those of its forward cells are gathered into one
+# contiguous buffer; each point of the cell runs over the buffer entries after its own (the
+# pairs i < j in the cell, then the forward cells) in one vectorised loop (distances, bins, f
+# by table lookup, the force on i and the reaction -F on the buffer, as in `_run`) and one scalar
+# loop (histogram increments). The buffer's reactions are added to the points once per cell.
+#
+# Threads without atomics: a cell writes forces in its own row and the next REACH rows. The rows
+# are split into stripes of >= REACH rows (an even count, a function of m and REACH only); even
+# stripes run in parallel, then odd ones, so no force is written by two threads at once, and each
+# F_i is summed in a fixed order (stripes, cells, buffer): the same bits for any thread count.
+# REACH 2 was measured against 1 and 3 (fewer candidates per point against more gathering), and
+# the half shell against the full shell (each pair from both ends): eval/results/kernels/bench_cells.md.
 
 REACH = 2
 
 
 @nb.njit(**_JIT)
 def _cell_sort(px, py, m, sx, sy):
-    """Counting sort of the points by cell; fills sx, sy (wrapped to [0, 1)); returns (order, start)."""
+    """Counting sort of the points by cell; fills sx, sy (wrapped to [0, 1)); returns (order, start, max per cell)."""
     n = px.shape[0]
     nc = m * m
     cell = np.empty(n, dtype=np.int64)
@@ -181,7 +186,9 @@ def _cell_sort(px, py, m, sx, sy):
         c = min(int(v * m), m - 1) * m + min(int(u * m), m - 1)
         cell[i] = c
         start[c + 1] += 1
+    cmax = 0
     for c in range(nc):
+        cmax = max(cmax, start[c + 1])
         start[c + 1] += start[c]
     pos = start[:nc].copy()
     order = np.empty(n, dtype=np.int64)
@@ -192,81 +199,91 @@ def _cell_sort(px, py, m, sx, sy):
         order[k] = i
         sx[k] = px[i] - np.floor(px[i])
         sy[k] = py[i] - np.floor(py[i])
-    return order, start
+    return order, start, cmax
+
+
+def n_stripes(m: int, reach: int = REACH) -> int:
+    """Row stripes of the cell kernel: an even number (or 1) of stripes of >= ``reach`` rows."""
+    s = max(1, min(32, m // reach))
+    return s - s % 2 if s > 1 else 1
 
 
 @nb.njit(parallel=True, **_JIT)
-def _cells_kernel(sx, sy, start, m, reach, ftab, n_bins, r_max, eps2, with_force, nchunk, maxnb):
+def _cells_kernel(sx, sy, start, m, reach, ftab, n_bins, r_max, eps2, with_force, nstripe, cmax):
     n = sx.shape[0]
     dt = sx.dtype
     scale = dt.type(n_bins / r_max)
     nbf = dt.type(n_bins)
-    half = dt.type(0.5)
     fx = np.zeros(n if with_force else 1, dtype=dt)
     fy = np.zeros(n if with_force else 1, dtype=dt)
-    hist = np.zeros((nchunk, n_bins + 1), dtype=np.int64)
+    hist = np.zeros((nstripe, n_bins + 1), dtype=np.int64)
     ft = np.zeros(n_bins + 1, dtype=dt)
     if with_force:
         ft[:n_bins] = ftab
-    for c in nb.prange(nchunk):
-        h = hist[c]
-        BX = np.empty(maxnb, dtype=dt)
-        BY = np.empty(maxnb, dtype=dt)
-        BJ = np.empty(maxnb, dtype=np.int32)
-        idx = np.empty(maxnb, dtype=np.int32)
-        HI = np.empty(maxnb, dtype=np.int32)
-        DX = np.empty(maxnb, dtype=dt)
-        DY = np.empty(maxnb, dtype=dt)
-        R2 = np.empty(maxnb, dtype=dt)
-        for cy in range(c * m // nchunk, (c + 1) * m // nchunk):
-            for cx in range(m):
-                cell = cy * m + cx
-                if start[cell + 1] == start[cell]:
-                    continue
-                # Gather the points of the (2 reach + 1)^2 neighbour cells into one buffer.
-                nbuf = 0
-                for oy in range(-reach, reach + 1):
-                    row = ((cy + oy + m) % m) * m
-                    for ox in range(-reach, reach + 1):
-                        nc = row + (cx + ox + m) % m
-                        for j in range(start[nc], start[nc + 1]):
-                            BX[nbuf] = sx[j]
-                            BY[nbuf] = sy[j]
-                            BJ[nbuf] = j
-                            nbuf += 1
-                for i in range(start[cell], start[cell + 1]):
-                    xi = sx[i]
-                    yi = sy[i]
+    maxnb = (1 + 2 * reach * (reach + 1)) * cmax  # the cell and its forward cells
+    for phase in range(2):
+        for t in nb.prange((nstripe - phase + 1) // 2):
+            s = 2 * t + phase
+            h = hist[s]
+            BX = np.empty(maxnb, dtype=dt)
+            BY = np.empty(maxnb, dtype=dt)
+            GX = np.empty(maxnb, dtype=dt)
+            GY = np.empty(maxnb, dtype=dt)
+            BJ = np.empty(maxnb, dtype=np.int64)
+            idx = np.empty(maxnb, dtype=np.int32)
+            DX = np.empty(maxnb, dtype=dt)
+            DY = np.empty(maxnb, dtype=dt)
+            R2 = np.empty(maxnb, dtype=dt)
+            W = np.empty(maxnb, dtype=dt)
+            for cy in range(s * m // nstripe, (s + 1) * m // nstripe):
+                for cx in range(m):
+                    a0 = start[cy * m + cx]
+                    na = start[cy * m + cx + 1] - a0
+                    if na == 0:
+                        continue
+                    nbuf = 0
+                    for oy in range(reach + 1):
+                        row = ((cy + oy) % m) * m
+                        for ox in range(-reach if oy > 0 else 0, reach + 1):
+                            c = row + (cx + ox + m) % m
+                            for j in range(start[c], start[c + 1]):
+                                BX[nbuf] = sx[j]
+                                BY[nbuf] = sy[j]
+                                BJ[nbuf] = j
+                                nbuf += 1
+                    if not with_force:
+                        for a in range(na):
+                            _run(BX[a], BY[a], BX[a + 1:nbuf], BY[a + 1:nbuf], GX, GY,
+                                 ft, scale, nbf, eps2, h, idx, DX, DY, R2, W, False)
+                        continue
                     for k in range(nbuf):
-                        dx = xi - BX[k]
-                        dy = yi - BY[k]
-                        dx -= np.floor(dx + half)
-                        dy -= np.floor(dy + half)
-                        r2 = dx * dx + dy * dy
-                        b = np.int32(min(np.sqrt(r2) * scale, nbf))
-                        idx[k] = b
-                        HI[k] = b if BJ[k] > i else n_bins  # each unordered pair once: from its lower sorted index
-                        DX[k] = dx
-                        DY[k] = dy
-                        R2[k] = max(r2, eps2)
+                        GX[k] = 0
+                        GY[k] = 0
+                    for a in range(na):  # pairs (a, k > a): the rest of the cell, then its forward cells
+                        ax, ay = _run(BX[a], BY[a], BX[a + 1:nbuf], BY[a + 1:nbuf], GX[a + 1:nbuf], GY[a + 1:nbuf],
+                                      ft, scale, nbf, eps2, h, idx, DX, DY, R2, W, True)
+                        GX[a] += ax
+                        GY[a] += ay
                     for k in range(nbuf):
-                        h[HI[k]] += 1
-                    if with_force:
-                        ax = dt.type(0.0)
-                        ay = dt.type(0.0)
-                        for k in range(nbuf):
-                            w = ft[idx[k]] / R2[k]  # ft[n_bins] = 0: beyond r_max; i itself has DX = 0
-                            ax += w * DX[k]
-                            ay += w * DY[k]
-                        fx[i] = ax
-                        fy[i] = ay
+                        fx[BJ[k]] += GX[k]
+                        fy[BJ[k]] += GY[k]
     hsum = np.zeros(n_bins, dtype=np.int64)
-    for c in range(nchunk):
-        hsum += hist[c, :n_bins]
+    for s in range(nstripe):
+        hsum += hist[s, :n_bins]
     return fx, fy, hsum
 
 
 _cells_kernel_serial = _serial_twin(_cells_kernel)
+
+
+@nb.njit(**_JIT)
+def _unsort(fx, fy, order):
+    """Forces from sorted order back to the caller's, as an (n, 2) float64 array."""
+    out = np.empty((order.shape[0], 2), dtype=np.float64)
+    for k in range(order.shape[0]):
+        out[order[k], 0] = fx[k]
+        out[order[k], 1] = fy[k]
+    return out
 
 
 def cell_grid(n: int, r_max: float, reach: int = REACH) -> int:
@@ -324,15 +341,10 @@ def _run_kernel(points, ftab, n_bins: int, r_max: float, dtype, eps2: float, wit
     m = cell_grid(n, r_max, REACH)
     sx = np.empty(n, dtype=dtype)
     sy = np.empty(n, dtype=dtype)
-    order, start = _cell_sort(px, py, m, sx, sy)
-    maxnb = (2 * REACH + 1) ** 2 * int(np.diff(start).max())
+    order, start, cmax = _cell_sort(px, py, m, sx, sy)
     k = _cells_kernel_serial if n < SERIAL_BELOW else _cells_kernel
-    fx, fy, h = k(sx, sy, start, m, REACH, ftab, n_bins, r_max, eps2, with_force, min(m, 64), maxnb)
-    out = np.zeros((n, 2), dtype=dtype)
-    if with_force:
-        out[order, 0] = fx
-        out[order, 1] = fy
-    return out, h
+    fx, fy, h = k(sx, sy, start, m, REACH, ftab, n_bins, r_max, eps2, with_force, n_stripes(m, REACH), cmax)
+    return (_unsort(fx, fy, order) if with_force else None), h
 
 
 def pair_histogram(points: np.ndarray, n_bins: int, r_max: float = 0.5, *, method: str = "auto") -> np.ndarray:
@@ -383,4 +395,4 @@ def forces_and_histogram(points: np.ndarray, f_table: np.ndarray, r_max: float =
     if eps is None:
         eps = 1e-3 / np.sqrt(max(n, 1))
     F, h = _run_kernel(points, ftab, len(ftab), float(r_max), dtype, dtype.type(eps * eps), True, method)
-    return F.astype(np.float64), h
+    return F.astype(np.float64, copy=False), h

@@ -61,6 +61,97 @@ def _numba_plain(px, py, ftab, n_bins, nchunk, eps2):
     return np.stack((fx.sum(0), fy.sum(0)), axis=1), hist.sum(0)
 
 
+# The cell kernel before the half shell (git 0eb0eb8), kept as the baseline of `--cells`: every
+# point visits all (2 REACH + 1)^2 neighbour cells, each pair is evaluated from both ends and
+# counted from its lower sorted index.
+@nb.njit(parallel=True, fastmath=True, error_model="numpy", cache=True)
+def _cells_full_shell(sx, sy, start, m, reach, ftab, n_bins, r_max, eps2, with_force, nchunk, maxnb):
+    n = sx.shape[0]
+    dt = sx.dtype
+    scale = dt.type(n_bins / r_max)
+    nbf = dt.type(n_bins)
+    half = dt.type(0.5)
+    fx = np.zeros(n if with_force else 1, dtype=dt)
+    fy = np.zeros(n if with_force else 1, dtype=dt)
+    hist = np.zeros((nchunk, n_bins + 1), dtype=np.int64)
+    ft = np.zeros(n_bins + 1, dtype=dt)
+    if with_force:
+        ft[:n_bins] = ftab
+    for c in nb.prange(nchunk):
+        h = hist[c]
+        BX = np.empty(maxnb, dtype=dt)
+        BY = np.empty(maxnb, dtype=dt)
+        BJ = np.empty(maxnb, dtype=np.int32)
+        idx = np.empty(maxnb, dtype=np.int32)
+        HI = np.empty(maxnb, dtype=np.int32)
+        DX = np.empty(maxnb, dtype=dt)
+        DY = np.empty(maxnb, dtype=dt)
+        R2 = np.empty(maxnb, dtype=dt)
+        for cy in range(c * m // nchunk, (c + 1) * m // nchunk):
+            for cx in range(m):
+                cell = cy * m + cx
+                if start[cell + 1] == start[cell]:
+                    continue
+                # Gather the points of the (2 reach + 1)^2 neighbour cells into one buffer.
+                nbuf = 0
+                for oy in range(-reach, reach + 1):
+                    row = ((cy + oy + m) % m) * m
+                    for ox in range(-reach, reach + 1):
+                        nc = row + (cx + ox + m) % m
+                        for j in range(start[nc], start[nc + 1]):
+                            BX[nbuf] = sx[j]
+                            BY[nbuf] = sy[j]
+                            BJ[nbuf] = j
+                            nbuf += 1
+                for i in range(start[cell], start[cell + 1]):
+                    xi = sx[i]
+                    yi = sy[i]
+                    for k in range(nbuf):
+                        dx = xi - BX[k]
+                        dy = yi - BY[k]
+                        dx -= np.floor(dx + half)
+                        dy -= np.floor(dy + half)
+                        r2 = dx * dx + dy * dy
+                        b = np.int32(min(np.sqrt(r2) * scale, nbf))
+                        idx[k] = b
+                        HI[k] = b if BJ[k] > i else n_bins  # each unordered pair once: from its lower sorted index
+                        DX[k] = dx
+                        DY[k] = dy
+                        R2[k] = max(r2, eps2)
+                    for k in range(nbuf):
+                        h[HI[k]] += 1
+                    if with_force:
+                        ax = dt.type(0.0)
+                        ay = dt.type(0.0)
+                        for k in range(nbuf):
+                            w = ft[idx[k]] / R2[k]  # ft[n_bins] = 0: beyond r_max; i itself has DX = 0
+                            ax += w * DX[k]
+                            ay += w * DY[k]
+                        fx[i] = ax
+                        fy[i] = ay
+    hsum = np.zeros(n_bins, dtype=np.int64)
+    for c in range(nchunk):
+        hsum += hist[c, :n_bins]
+    return fx, fy, hsum
+
+
+def full_shell(points, ftab, r_max, dtype):
+    """Forces and histogram by the full-shell cell kernel (same cell grid and sort as the shipped one)."""
+    n = len(points)
+    px, py = kernels._split(points, np.float64)
+    m = kernels.cell_grid(n, r_max, kernels.REACH)
+    sx, sy = np.empty(n, dtype=dtype), np.empty(n, dtype=dtype)
+    order, start, cmax = kernels._cell_sort(px, py, m, sx, sy)
+    ft = np.ascontiguousarray(ftab, dtype=dtype)
+    eps2 = np.dtype(dtype).type((1e-3 / np.sqrt(n)) ** 2)
+    fx, fy, h = _cells_full_shell(sx, sy, start, m, kernels.REACH, ft, len(ft), r_max, eps2, True,
+                                  min(m, 64), (2 * kernels.REACH + 1) ** 2 * cmax)
+    out = np.zeros((n, 2))
+    out[order, 0] = fx
+    out[order, 1] = fy
+    return out, h
+
+
 def numba_plain(points, ftab):
     n = len(points)
     return _numba_plain(points[:, 0].copy(), points[:, 1].copy(), ftab, len(ftab), kernels.n_chunks(n),

@@ -204,29 +204,102 @@ def test_cells_with_more_cells_than_points_and_float32():
     assert np.linalg.norm(F64 - F32) / np.linalg.norm(F64) < 1e-3
 
 
-def test_cells_independent_of_thread_count_and_serial():
+def _cells_args(p, f, r_max, dtype=np.float64, with_force=True):
+    n = len(p)
+    m = kernels.cell_grid(n, r_max)
+    sx, sy = np.empty(n, dtype=dtype), np.empty(n, dtype=dtype)
+    order, start, cmax = kernels._cell_sort(p[:, 0].copy(), p[:, 1].copy(), m, sx, sy)
+    assert cmax == np.diff(start).max()
+    return (sx, sy, start, m, kernels.REACH, np.asarray(f, dtype=dtype), len(f), r_max,
+            np.dtype(dtype).type(1e-10), with_force, kernels.n_stripes(m), cmax)
+
+
+@pytest.mark.parametrize("dtype", [np.float64, np.float32])
+def test_cells_independent_of_thread_count_and_serial(dtype):
     rng = np.random.default_rng(12)
     p = rng.random((3000, 2))  # above SERIAL_BELOW: the threaded cell kernel
+    p[:40] = p[40:80]          # coincident pairs
     f = rng.standard_normal(50)
     before = numba.get_num_threads()
     try:
         numba.set_num_threads(1)
-        F1, h1 = kernels.forces_and_histogram(p, f, 0.03, method="cells")
-        numba.set_num_threads(max(before, 1))
-        F2, h2 = kernels.forces_and_histogram(p, f, 0.03, method="cells")
+        F1, h1 = kernels.forces_and_histogram(p, f, 0.03, dtype=dtype, method="cells")
+        numba.set_num_threads(max(before, 2))
+        F2, h2 = kernels.forces_and_histogram(p, f, 0.03, dtype=dtype, method="cells")
     finally:
         numba.set_num_threads(before)
     np.testing.assert_array_equal(h1, h2)
     np.testing.assert_array_equal(F1, F2)
-    # the serial compilation of the same kernel agrees bit for bit
-    m = kernels.cell_grid(3000, 0.03)
-    sx, sy = np.empty(3000), np.empty(3000)
-    order, start = kernels._cell_sort(p[:, 0].copy(), p[:, 1].copy(), m, sx, sy)
-    maxnb = (2 * kernels.REACH + 1) ** 2 * int(np.diff(start).max())
-    args = (sx, sy, start, m, kernels.REACH, f, 50, 0.03, 1e-10, True, min(m, 64), maxnb)
-    a, b = kernels._cells_kernel(*args), kernels._cells_kernel_serial(*args)
-    for x, y in zip(a, b):
-        np.testing.assert_array_equal(x, y)
+    assert np.isfinite(F1).all()
+    # the kernel itself, on a grid of 2 stripes (m = 5, one per phase) and of many
+    for r_max in (0.03, 0.35):
+        args = _cells_args(p, f, r_max, dtype)
+        out = []
+        try:
+            for t in (1, max(before, 2)):
+                numba.set_num_threads(t)
+                out.append(kernels._cells_kernel(*args))
+        finally:
+            numba.set_num_threads(before)
+        for x, y in zip(*out):
+            np.testing.assert_array_equal(x, y)
+        # the serial build: the same histogram, forces equal up to rounding of the same sums
+        s = kernels._cells_kernel_serial(*args)
+        np.testing.assert_array_equal(s[2], out[0][2])
+        for x, y in zip(s[:2], out[0][:2]):
+            np.testing.assert_allclose(x, y, rtol=0, atol=(1e-5 if dtype == np.float32 else 1e-12) * np.abs(y).max())
+
+
+def test_n_stripes_even_and_at_least_reach_rows():
+    # the race-freedom of the two phases: an even count (or 1), each stripe >= reach rows
+    for reach in (1, 2, 3):
+        for m in range(2 * reach + 1, 300):
+            s = kernels.n_stripes(m, reach)
+            assert s == 1 or s % 2 == 0
+            rows = np.diff([k * m // s for k in range(s + 1)])
+            assert rows.min() >= reach and rows.sum() == m
+
+
+@pytest.mark.parametrize("n, r_max", [(3, 0.35), (60, 0.35), (400, 0.35), (400, 0.3), (400, 0.28),
+                                      (900, 0.2), (40, 0.01)])
+def test_half_shell_small_grids_exact(n, r_max):
+    # m = 5, 6, 7 (forward offsets +2 and -2 are distinct cells mod m: each cell pair once),
+    # 9, and a grid with more cells than points; points on cell seams k/m, the torus seam,
+    # just below 1, and coincident ones.
+    m = kernels.cell_grid(n, r_max)
+    assert m >= 5 and kernels.kernel_method(n, r_max) == "cells"
+    rng = np.random.default_rng(n + int(100 * r_max))
+    p = rng.random((n, 2))
+    if n >= 60:
+        k = n // 6
+        p[:k, 0] = rng.integers(0, m, k) / m
+        p[k:2 * k, 1] = rng.integers(0, m, k) / m
+        p[2 * k:2 * k + 5] = 0.0
+        p[2 * k + 5:2 * k + 10, 0] = np.nextafter(1.0, 0)
+        p[2 * k + 10:2 * k + 20] = p[2 * k + 20:2 * k + 30]
+    f = rng.standard_normal(30)
+    F_ref, h_ref = brute(p, f, r_max=r_max)
+    F, h = kernels.forces_and_histogram(p, f, r_max, method="cells")
+    np.testing.assert_array_equal(h, h_ref)
+    np.testing.assert_array_equal(kernels.pair_histogram(p, len(f), r_max, method="cells"), h_ref)
+    np.testing.assert_allclose(F, F_ref, rtol=0, atol=1e-10 * max(np.abs(F_ref).max(), 1e-300))
+    F32, h32 = kernels.forces_and_histogram(p, f, r_max, dtype=np.float32, method="cells")
+    assert np.isfinite(F32).all()
+    assert np.abs(h32 - h_ref).sum() <= max(4, 1e-3 * h_ref.sum())
+
+
+@pytest.mark.parametrize("reach", [1, 3])
+def test_half_shell_other_reach(reach, monkeypatch):
+    # the kernel takes REACH as an argument (the benchmark varies it): exact for 1 and 3 too
+    monkeypatch.setattr(kernels, "REACH", reach)
+    rng = np.random.default_rng(reach)
+    p = rng.random((1500, 2))
+    f = rng.standard_normal(40)
+    for r_max in (0.02, 0.4 * reach / (2 * reach + 1)):
+        assert kernels.cell_grid(1500, r_max, reach) >= 2 * reach + 1
+        Fc, hc, Fp, hp = _both(p, f, r_max)
+        np.testing.assert_array_equal(hc, hp)
+        np.testing.assert_allclose(Fc, Fp, rtol=0, atol=1e-10 * np.abs(Fp).max())
 
 
 def test_auto_falls_back_to_all_pairs_for_large_r_max():
