@@ -23,6 +23,7 @@ COMMANDS = {
     "step-lloyd": "step_lloyd",
     "fig10": "fig10",
     "samplers": "samplers",
+    "tile-size": "tile_size",
 }
 
 

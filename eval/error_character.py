@@ -59,7 +59,7 @@ from .psnr import to_display
 
 __all__ = ["LF_SIGMA", "RING_MIN", "ErrorCharacterError", "error_image", "low_frequency_energy",
            "low_frequency_fraction", "periodogram", "structure_score", "isotropic_level",
-           "character"]
+           "lattice_excess_db", "lag_correlation", "character"]
 
 LF_SIGMA = 1.0  # pixels: the blur that defines "low frequency" (issue 10, item 5)
 RING_MIN = 3  # rings (in 1/N bins) nearest DC left out of the structure score: window leakage
@@ -169,6 +169,12 @@ def structure_score(err: np.ndarray) -> float:
     scores about `isotropic_level`; sharp spectral peaks (moiré, aliases, a repeating tile)
     score higher. ``err`` must be at least `MIN_SIDE` pixels a side and not constant.
     """
+    _idx, q = _ring_normalised(err)
+    return float(10.0 * math.log10(q.max() / np.median(q)))
+
+
+def _ring_normalised(err) -> tuple[np.ndarray, np.ndarray]:
+    # (flat indices, Q = P / median of P over its ring) on the scored half plane
     e = _check_error(err)
     if min(e.shape) < MIN_SIDE:
         raise ErrorCharacterError(f"err must be at least {MIN_SIDE} pixels a side, got {e.shape}")
@@ -183,8 +189,65 @@ def structure_score(err: np.ndarray) -> float:
         med[a:b] = np.median(p_sorted[a:b])
     if not (med > 0).all():
         raise ErrorCharacterError("err has no variation in some frequency ring (constant image?)")
-    q = p_sorted / med
-    return float(10.0 * math.log10(q.max() / np.median(q)))
+    return idx[order], p_sorted / med
+
+
+def lattice_excess_db(err: np.ndarray, period: int) -> float:
+    """Power of the error on the lattice of a ``period``-pixel repetition, over its mean, in dB.
+
+    A pattern that repeats every ``period`` pixels (a toroidal tile laid over the film) puts
+    the error's energy on the frequencies ``(a, b) / period`` cycles per pixel. This is the mean
+    of the ring-normalised periodogram ``Q`` of `structure_score` over those frequencies (the
+    scored half plane: ``0 < |f| < 1/2``, rings from `RING_MIN`) divided by the mean of ``Q``
+    over all scored frequencies: about 0 dB for an error without that period (white, blue,
+    any isotropic spectrum), tens of dB for an error that repeats. ``period`` must divide both
+    sides (its frequencies are then periodogram bins) and leave at least one lattice frequency.
+
+    >>> rng = np.random.default_rng(3)
+    >>> abs(lattice_excess_db(rng.normal(size=(160, 160)), 16)) < 1.5
+    True
+    >>> tile = rng.normal(size=(16, 16))
+    >>> lattice_excess_db(np.tile(tile, (10, 10)) + 0.1 * rng.normal(size=(160, 160)), 16) > 15
+    True
+    """
+    e = _check_error(err)
+    h, w = e.shape
+    if not isinstance(period, (int, np.integer)) or period < 2 or h % period or w % period:
+        raise ErrorCharacterError(f"period must be an integer >= 2 dividing the image sides {e.shape}, "
+                                  f"got {period!r}")
+    idx, q = _ring_normalised(e)
+    iy, ix = np.divmod(idx, w)
+    on = (iy % (h // period) == 0) & (ix % (w // period) == 0)
+    if not on.any():
+        raise ErrorCharacterError(f"period {period} has no frequency below the pixel Nyquist rate "
+                                  f"outside the {RING_MIN} lowest rings")
+    return float(10.0 * math.log10(q[on].mean() / q.mean()))
+
+
+def lag_correlation(err: np.ndarray, lag: int) -> float:
+    """Correlation of the error with itself shifted by ``lag`` pixels, mean of x and y shifts.
+
+    ``sum(e(p) e(p + d)) / sqrt(sum e(p)^2 sum e(p + d)^2)`` over the pixels where both exist
+    (no wrap), mean removed, for ``d = (lag, 0)`` and ``(0, lag)``, averaged. A film tiled with
+    period ``lag`` has the same sample offsets at ``p`` and ``p + d``: where the signal is locally
+    alike its error repeats, and the correlation shows it; an error without that period gives
+    about 0 (within ``1 / sqrt(pixels)``).
+
+    >>> rng = np.random.default_rng(4)
+    >>> abs(lag_correlation(rng.normal(size=(160, 160)), 16)) < 0.05
+    True
+    >>> round(lag_correlation(np.tile(rng.normal(size=(16, 16)), (10, 10)), 16), 6)
+    1.0
+    """
+    e = _check_error(err)
+    if not isinstance(lag, (int, np.integer)) or not 1 <= lag < min(e.shape):
+        raise ErrorCharacterError(f"lag must be an integer in [1, {min(e.shape) - 1}], got {lag!r}")
+    e = e - e.mean()
+    out = []
+    for a, b in ((e[:, :-lag], e[:, lag:]), (e[:-lag], e[lag:])):
+        den = math.sqrt(float(np.sum(a * a)) * float(np.sum(b * b)))
+        out.append(0.0 if den == 0.0 else float(np.sum(a * b)) / den)
+    return 0.5 * (out[0] + out[1])
 
 
 def isotropic_level(shape: tuple[int, int]) -> float:

@@ -232,7 +232,8 @@ def _check_spps(spps) -> list[int]:
     return sorted(out)
 
 
-def sampler_xml(contender: Contender, spp: int, *, tile_points: int | None = None) -> str:
+def sampler_xml(contender: Contender, spp: int, *, tile_points: int | None = None,
+                tile_seed: int | None = None) -> str:
     """The ``<sampler>`` element for ``contender`` at ``spp``.
 
     >>> sampler_xml(Contender("bluenoise", "step"), 4)
@@ -243,6 +244,8 @@ def sampler_xml(contender: Contender, spp: int, *, tile_points: int | None = Non
         body += f'<string name="pattern" value="{contender.pattern}"/>'
         if tile_points is not None:
             body += f'<integer name="tile_points" value="{int(tile_points)}"/>'
+        if tile_seed is not None:
+            body += f'<integer name="tile_seed" value="{int(tile_seed)}"/>'
     return f'<sampler type="{contender.sampler}">{body}</sampler>'
 
 
@@ -270,7 +273,7 @@ def with_block(text: str, name: str, xml: str) -> str:
 
 @dataclass(frozen=True)
 class Config:
-    """One comparison's settings (validated). ``tile_points`` is passed to ``bluenoise`` if set;
+    """One comparison's settings (validated). ``tile_points``, ``tile_seed`` are passed to ``bluenoise`` if set;
     ``factor``/``highres_spp``: the image protocol's (None: `eval.protocols` defaults);
     ``cache_dir``: where high-resolution images are cached (None: the protocol's default)."""
 
@@ -279,6 +282,7 @@ class Config:
     reference_spp: int = REFERENCE_SPP
     reference_pass_spp: int = REFERENCE_PASS_SPP
     tile_points: int | None = None
+    tile_seed: int | None = None
     factor: int | None = None
     highres_spp: int | None = None
     cache_dir: str | None = None
@@ -298,6 +302,8 @@ class Config:
                                 f"exactly (a power of 4), got {self.reference_pass_spp}")
         if self.tile_points is not None:
             check_int_range(self.tile_points, "tile_points", lo=1, hi=1 << 20, error=SamplersError)
+        if self.tile_seed is not None:
+            check_int_range(self.tile_seed, "tile_seed", lo=0, hi=2**31 - 1, error=SamplersError)
 
 
 @dataclass(frozen=True)
@@ -439,7 +445,8 @@ def load_scene(case: Case, cfg: Config, contender: Contender, spp: int, *, _sour
     mi = _mitsuba()
     case.setup()
     text, params, _ = _source or case.source(cfg)
-    text = with_block(text, "sampler", sampler_xml(contender, spp, tile_points=cfg.tile_points))
+    text = with_block(text, "sampler", sampler_xml(contender, spp, tile_points=cfg.tile_points,
+                                                   tile_seed=cfg.tile_seed))
     # only the parameters the final text uses (Mitsuba refuses unused ones)
     live = re.sub(r"<!--.*?-->", "", text, flags=re.S)
     used = {k: str(v) for k, v in {**params, "spp": spp}.items() if f"${k}" in live}
@@ -508,7 +515,7 @@ def reference(case: Case, cfg: Config, root: Path) -> tuple[np.ndarray, dict]:
 def _cell_key(case_key: dict, ref_meta: dict, cfg: Config, c: Contender, spp: int) -> dict:
     return {"version": VERSION, **case_key, "reference_sha256": ref_meta["image_sha256"],
             "sampler": c.sampler, "pattern": c.pattern, "spp": int(spp), "seeds": cfg.seeds,
-            "tile_points": cfg.tile_points}
+            "tile_points": cfg.tile_points, **({} if cfg.tile_seed is None else {"tile_seed": cfg.tile_seed})}
 
 
 _PER_SEED = ("psnr", "seconds", "lf_energy", "lf_fraction", "structure_db")

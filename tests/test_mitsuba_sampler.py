@@ -77,6 +77,58 @@ def test_balance_tile_exact_counts_small_moves():
     assert info2["energy_after"] <= info2["energy_before"]
 
 
+def test_balancing_is_the_exact_min_cost_assignment():
+    # The balancing routes many chains per round (issue 12 item 5: one per round was minutes at
+    # 65536 points); it must still be the optimum of the transportation problem, here checked
+    # against the Hungarian algorithm on every (point, pixel slot) pair of random tiles.
+    from scipy.optimize import linear_sum_assignment
+
+    from bnsampler.mitsuba import mapping
+    for seed, (spp, k) in enumerate([(4, 4), (2, 5), (1, 6)]):
+        pts = np.random.default_rng(seed).random((spp * k * k, 2))
+        q = pts * k
+        cxy = np.minimum(q.astype(np.int64), k - 1)
+        own = cxy[:, 1] * k + cxy[:, 0]
+        target, _new_q, moved = mapping._assign(q, cxy, own, spp, k, 1)
+        assert moved.sum() > 0 and (np.bincount(target, minlength=k * k) == spp).all()
+        # cost of point p in pixel c: squared toroidal gap (inf beyond the 8 neighbours)
+        cx, cy = np.arange(k * k) % k, np.arange(k * k) // k
+        cost = mapping._torus_gap(q[:, :1], cx[None], k) ** 2 + mapping._torus_gap(q[:, 1:], cy[None], k) ** 2
+        d = lambda a, b: np.minimum((a - b) % k, (b - a) % k)  # noqa: E731
+        near = (d(cxy[:, :1], cx[None]) <= 1) & (d(cxy[:, 1:], cy[None]) <= 1)
+        big = np.where(near, cost, 1e6)
+        r, c = linear_sum_assignment(np.repeat(big, spp, axis=1))
+        best = big[r, c // spp].sum()
+        assert best < 1e5  # a feasible assignment within the reach exists
+        assert big[np.arange(len(pts)), target].sum() == pytest.approx(best, rel=1e-12, abs=1e-12)
+
+
+def test_large_tile_table_takes_the_cell_list_everywhere(monkeypatch):
+    # Beyond ALL_PAIRS_UP_TO points every kernel call of a table build (the repair's target,
+    # forces and energy; the stratification's) must take the linear-cost cell list: one
+    # all-pairs call at 65536 points costs more than the rest of the build.
+    from bnsampler import kernels
+    from bnsampler.methods.common import ALL_PAIRS_UP_TO
+    from bnsampler.mitsuba import mapping
+    from bnsampler.stratify import stratify_block
+    calls = []
+    for name in ("pair_histogram", "forces_and_histogram"):
+        real = getattr(kernels, name)
+
+        def spy(points, *a, _real=real, **kw):  # both take (points, table or bins, r_max=0.5)
+            calls.append(kernels.kernel_method(len(points), a[1] if len(a) > 1 else kw.get("r_max", 0.5)))
+            return _real(points, *a, **kw)
+        monkeypatch.setattr(kernels, name, spy)
+    spp, k = 16, 33
+    assert spp * k * k > ALL_PAIRS_UP_TO
+    g = np.stack(np.meshgrid(np.arange(132), np.arange(132)), -1).reshape(-1, 2)
+    pts = ((g + np.random.default_rng(0).random(g.shape) + 0.5) / 132) % 1.0  # jittered, off the pixel grid
+    off, info = mapping.balance_tile(pts, spp, k, repair=3)
+    assert info["moved"] > 0 and "energy_after" in info
+    stratify_block(off, k, strata="mj", iterations=2)
+    assert calls and set(calls) == {"cells"}, calls
+
+
 @pytest.mark.parametrize("randomization", ["shift", "rotation"])
 def test_film_gets_exactly_spp_per_pixel_in_lane_order(randomization):
     W, Hh, spp = 12, 8, 16

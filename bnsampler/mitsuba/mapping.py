@@ -154,23 +154,31 @@ def _min_cost_balance(own, cand, cost, spp, n_pix):
     """Min-cost reassignment of points to candidate pixels so that every pixel holds ``spp``.
 
     Successive shortest paths on the pixel graph: start from every point in its own pixel (the
-    cheapest pseudo-flow, so no negative cycle exists), then repeatedly move one unit of surplus
-    along the cheapest chain of single-point moves ``A -> B -> ... -> deficit pixel``, where the
-    edge ``A -> B`` costs the cheapest change in cost of moving one point currently in ``A`` to
-    ``B``. Bellman-Ford handles the negative edges (moving a displaced point back). This is the
-    transportation problem solved exactly; only the few surplus units are routed, so it is fast.
+    cheapest pseudo-flow, so no negative cycle exists), then repeatedly move surplus along the
+    cheapest chains of single-point moves ``A -> B -> ... -> deficit pixel``, where the edge
+    ``A -> B`` costs the cheapest change in cost of moving one point currently in ``A`` to ``B``.
+    Bellman-Ford (from every surplus pixel at once) handles the negative edges (moving a
+    displaced point back). This is the transportation problem solved exactly.
+
+    Each round routes one unit along *every* shortest chain it can that shares no pixel with a
+    chain already taken in that round (sinks in order of distance), not just the cheapest one:
+    the chains' edges are all tight for the round's distances, so the pseudo-flow stays optimal
+    (no negative cycle) after all of them, as after one. The rounds then grow with the length of
+    the longest chain, not with the surplus (which grows with the tile: one round per unit made
+    a 65536-point tile cost minutes, eval/results/tiles/).
     """
     n, m = cand.shape
     assign = own.copy()
     excess = np.bincount(assign, minlength=n_pix) - spp
     rows = np.arange(n)
-    for _ in range(int(excess[excess > 0].sum())):
+    rows_m = np.repeat(rows, m)
+    to_all = cand.reshape(-1)
+    while (excess > 0).any():
         cur = cost[rows, np.argmax(cand == assign[:, None], axis=1)]
         delta = (cost - cur[:, None]).reshape(-1)
         frm = np.repeat(assign, m)
-        to = cand.reshape(-1)
-        ok = np.isfinite(delta) & (frm != to)
-        frm, to, delta, pt = frm[ok], to[ok], delta[ok], np.repeat(rows, m)[ok]
+        ok = np.isfinite(delta) & (frm != to_all)
+        frm, to, delta, pt = frm[ok], to_all[ok], delta[ok], rows_m[ok]
         # Cheapest point per (from, to) edge.
         key = frm * n_pix + to
         order = np.lexsort((delta, key))
@@ -198,13 +206,20 @@ def _min_cost_balance(own, cand, cost, spp, n_pix):
         sinks = np.nonzero((excess < 0) & np.isfinite(dist))[0]
         if len(sinks) == 0:
             return None  # the surplus cannot reach any deficit pixel within the allowed reach
-        node = sinks[np.argmin(dist[sinks])]
-        excess[node] += 1
-        while pred[node] >= 0:  # back to the surplus pixel the chain starts from
-            e = pred[node]
-            assign[e_pt[e]] = e_to[e]
-            node = e_from[e]
-        excess[node] -= 1
+        used = np.zeros(n_pix, bool)
+        for sink in sinks[np.argsort(dist[sinks], kind="stable")]:
+            chain, node = [], sink
+            while pred[node] >= 0 and len(chain) <= n_pix:  # back to the chain's surplus pixel
+                chain.append(pred[node])
+                node = e_from[pred[node]]
+            nodes = [sink] + [e_from[e] for e in chain]
+            if len(chain) > n_pix or used[nodes].any():
+                continue
+            used[nodes] = True
+            for e in chain:
+                assign[e_pt[e]] = e_to[e]
+            excess[sink] += 1
+            excess[node] -= 1
     if not np.array_equal(np.bincount(assign, minlength=n_pix), np.full(n_pix, spp)):
         raise MappingError("tile: balancing did not converge (internal error)")
     return assign
@@ -220,10 +235,11 @@ def repair_rdf(balanced: np.ndarray, source: np.ndarray, k: int, *, iterations: 
     the target, and clamps each point to its pixel after every step, so the per-pixel counts stay
     exact. Returns ``(points, info)`` with the energies ``E = ||g - g_source||`` before and after.
     """
-    from ..synthesis import rdf_target_of, synthesize
+    from ..stratify import own_rdf_target
+    from ..synthesis import synthesize
 
     n = len(source)
-    g_t = rdf_target_of(source)
+    g_t = own_rdf_target(source, "auto")  # the same cut-off as the descent below
     pts = np.asarray(balanced, dtype=np.float64)
     cell = np.minimum((pts * k).astype(np.int64), k - 1)
     lo = (cell + _INSET) / k

@@ -1,0 +1,329 @@
+"""``python -m eval tile-size``: the ``bluenoise`` sampler's tile size (issue 12, item 5).
+
+``python -m eval tile-size [--tiles 4096 65536] [--spp 16 64] [--cases zoneplate sphere]
+[--seeds 8] [--tile-seeds 0 1 2] [--build-spp 16] [--no-build] [--out eval/results/tiles]``
+
+Two questions, one file (``OUT/tiles.md``, with ``tiles.csv``, ``tiles.png``, ``run.json``):
+
+Build cost
+    For each tile size, in a fresh process with an empty tile cache (so nothing is reused):
+    the CPU and wall seconds of the synthesis of the step tile (`bnsampler.tiles.build_tile`),
+    of the balancing alone (`mapping.balance_tile` with ``repair=0``), of the whole table
+    (`tables.build_table`: balancing + RDF repair) and of the multi-jittered table
+    (``strata="mj"``: + `bnsampler.stratify.stratify_block`), and the process's peak resident
+    memory. Ratios are to the first tile size, from the same run.
+
+Does a larger tile help
+    Drop-in, as a Mitsuba user renders: ``mi.render`` of the `eval.samplers` cases with
+    ``bluenoise`` (pattern ``step``) at ``tile_points`` = each tile size, for each tile seed
+    (a different synthesized tile) and render seeds ``0 .. seeds-1`` (different placements of
+    the tile), scored against the cached references of ``eval samplers``
+    (``eval/results/samplers``, built there if missing). Per render: PSNR (`eval.psnr`), the
+    structure score (`eval.error_character.structure_score`), and the tile's repetition in the
+    error: `error_character.lattice_excess_db` on the lattice of the small tile's period
+    (16 px at 16 spp for 4096 points: ~0 dB means no trace of that period) and
+    `error_character.lag_correlation` at the small and at the large tile's period.
+
+Per-render results are cached under ``OUT/cells`` (a rerun renders only what is missing).
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+from bnsampler.atomic import write_text
+
+from .cells import digest, read_json, write_json
+from .error_character import error_image, lag_correlation, lattice_excess_db, structure_score
+from .imageio import save_figure
+from .psnr import psnr
+
+__all__ = ["DEFAULT_TILES", "DEFAULT_SPP", "DEFAULT_CASES", "DEFAULT_SEEDS", "DEFAULT_TILE_SEEDS",
+           "DEFAULT_OUT", "PATTERN", "REFERENCE_ROOT", "build_cost", "measure", "main"]
+
+DEFAULT_TILES = (4096, 65536)
+DEFAULT_SPP = (16, 64)
+DEFAULT_CASES = ("zoneplate", "sphere")
+DEFAULT_SEEDS = 8
+DEFAULT_TILE_SEEDS = (0, 1, 2)
+DEFAULT_OUT = Path("eval/results/tiles")
+PATTERN = "step"
+REFERENCE_ROOT = Path("eval/results/samplers")  # eval samplers' reference cache (same key)
+VERSION = 1
+
+
+# -- build cost ---------------------------------------------------------------------------------
+
+def _clock():
+    return time.process_time(), time.perf_counter()
+
+
+def _since(t0) -> dict:
+    c, w = _clock()
+    return {"cpu_s": round(c - t0[0], 2), "wall_s": round(w - t0[1], 2)}
+
+
+def _build_one(n: int, spp: int) -> dict:
+    """Stage times of one table build in this process (run by `build_cost` in a child)."""
+    import resource
+
+    from bnsampler import tiles
+    from bnsampler.mitsuba import mapping, tables
+    k = mapping.tile_side(spp, n)
+    n = spp * k * k
+    out = {"n": n, "spp": spp, "k": k}
+    t = _clock()
+    pts, meta = tiles.build_tile(PATTERN, n, 0)
+    out["synthesis"] = {**_since(t), "iterations": meta.get("iterations")}
+    t = _clock()
+    _off, info = mapping.balance_tile(pts, spp, k, repair=0)
+    out["balance"] = {**_since(t), "moved": info["moved"]}
+    t = _clock()
+    _off, _k, meta = tables.build_table(pts, spp)
+    out["table"] = {**_since(t), "energy_before": meta["info"].get("energy_before"),
+                    "energy_after": meta["info"].get("energy_after")}
+    t = _clock()
+    _off, _k, meta = tables.build_table(pts, spp, strata="mj")
+    out["table_mj"] = _since(t)
+    out["peak_rss_mib"] = round(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024, 1)
+    return out
+
+
+def build_cost(sizes, spp: int) -> list[dict]:
+    """`_build_one` for each size, each in a fresh Python process with an empty tile cache."""
+    rows = []
+    for n in sizes:
+        with tempfile.TemporaryDirectory() as tmp:
+            env = {**os.environ, "BNSAMPLER_CACHE": tmp}
+            code = f"import json; from eval.tile_size import _build_one; print(json.dumps(_build_one({int(n)}, {int(spp)})))"
+            res = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, check=True)
+        rows.append(json.loads(res.stdout.strip().splitlines()[-1]))
+    return rows
+
+
+# -- what a larger tile changes -----------------------------------------------------------------
+
+def _periods(spp: int, sizes) -> list[int]:
+    from bnsampler.mitsuba.mapping import tile_side
+    return [tile_side(spp, n) for n in sizes]
+
+
+def measure(case, spp: int, n: int, tile_seed: int, seeds: int, periods: list[int], out: Path,
+            refs: dict) -> dict:
+    """Render ``seeds`` images of ``case`` with a ``tile_points = n`` step tile; per-seed scores."""
+    from . import samplers as S
+    cfg = S.Config(seeds=seeds, tile_points=n, tile_seed=tile_seed)
+    if case.name not in refs:
+        refs[case.name] = S.reference(case, S.Config(), REFERENCE_ROOT)
+    ref, ref_meta = refs[case.name]
+    key = {"version": VERSION, "case": case.key(cfg), "reference_sha256": ref_meta["image_sha256"],
+           "pattern": PATTERN, "spp": spp, "n": n, "tile_seed": tile_seed, "seeds": seeds, "periods": periods}
+    path = out / "cells" / case.name / f"n{n}-ts{tile_seed}-spp{spp}-{digest(key)[:10]}.json"
+    data = read_json(path, key)
+    if data is not None:
+        return data
+    t0 = time.perf_counter()
+    scene = S.load_scene(case, cfg, S.Contender("bluenoise", PATTERN), spp)  # builds the table if new
+    load_s = time.perf_counter() - t0
+    rec = {"psnr": [], "structure_db": [], "seconds": []}
+    for p in periods:
+        rec[f"lattice_db_{p}"] = []
+        rec[f"lag_corr_{p}"] = []
+    for seed in range(seeds):
+        t0 = time.perf_counter()
+        img = S.render(scene, seed)
+        rec["seconds"].append(time.perf_counter() - t0)
+        rec["psnr"].append(psnr(img, ref, colour=case.colour))
+        e = error_image(img, ref, colour=case.colour)
+        rec["structure_db"].append(structure_score(e))
+        for p in periods:
+            ok = e.shape[0] % p == 0 and e.shape[1] % p == 0
+            rec[f"lattice_db_{p}"].append(lattice_excess_db(e, p) if ok else None)
+            rec[f"lag_corr_{p}"].append(lag_correlation(e, p))
+        if seed == 0:
+            path.parent.mkdir(parents=True, exist_ok=True)
+            np.save(path.with_suffix(".err0.npy"), e.astype(np.float32))
+    data = {"key": key, "load_s": load_s, **rec}
+    write_json(path, data)
+    return data
+
+
+def _mean_sd(values) -> tuple[float, float]:
+    v = np.asarray([x for x in values if x is not None], dtype=float)
+    return (float("nan"), float("nan")) if not len(v) else (float(v.mean()), float(v.std(ddof=1)) if len(v) > 1 else 0.0)
+
+
+def _fmt(m, s, nd=2) -> str:
+    return "—" if not np.isfinite(m) else f"{m:.{nd}f} ± {s:.{nd}f}"
+
+
+def _summary(rows: list[dict], sizes, spps, cases, periods_of) -> tuple[list[str], list[dict]]:
+    md, csv_rows = [], []
+    for case in cases:
+        for spp in spps:
+            periods = periods_of[spp]
+            md += [f"\n**{case.name}, {spp} spp** (tile periods {', '.join(f'{p} px' for p in periods)})\n",
+                   "| tile points | period | PSNR dB (all renders) | PSNR per tile seed | seed sd | structure dB | "
+                   f"lattice excess at {periods[0]} px, dB | lag corr. at {periods[0]} px | "
+                   f"lag corr. at {periods[-1]} px |",
+                   "|---|---|---|---|---|---|---|---|---|"]
+            base = None
+            for n in sizes:
+                cells = [r for r in rows if r["case"] == case.name and r["spp"] == spp and r["n"] == n]
+                if not cells:
+                    continue
+                allv = lambda k: [v for c in cells for v in c[k]]  # noqa: E731
+                per_ts = [float(np.mean(c["psnr"])) for c in cells]
+                seed_sd = float(np.mean([np.std(c["psnr"], ddof=1) for c in cells])) if cells[0]["seeds"] > 1 else 0.0
+                pm, ps = _mean_sd(allv("psnr"))
+                row = {"case": case.name, "spp": spp, "tile_points": n, "period_px": periods[sizes.index(n)],
+                       "psnr_mean": pm, "psnr_sd": ps, "psnr_tile_seed_means": per_ts, "psnr_seed_sd": seed_sd,
+                       "structure_db": _mean_sd(allv("structure_db"))[0],
+                       "lattice_db_small": _mean_sd(allv(f"lattice_db_{periods[0]}"))[0],
+                       "lag_corr_small": _mean_sd(allv(f"lag_corr_{periods[0]}"))[0],
+                       "lag_corr_large": _mean_sd(allv(f"lag_corr_{periods[-1]}"))[0],
+                       "renders": len(allv("psnr"))}
+                if base is None:
+                    base = row
+                row["dpsnr"] = pm - base["psnr_mean"]
+                csv_rows.append(row)
+                md.append(f"| {n} | {row['period_px']} px | {_fmt(pm, ps)} | "
+                          f"{' / '.join(f'{v:.2f}' for v in per_ts)} | {seed_sd:.2f} | "
+                          f"{_fmt(*_mean_sd(allv('structure_db')), 1)} | "
+                          f"{_fmt(*_mean_sd(allv(f'lattice_db_{periods[0]}')), 1)} | "
+                          f"{_fmt(*_mean_sd(allv(f'lag_corr_{periods[0]}')), 3)} | "
+                          f"{_fmt(*_mean_sd(allv(f'lag_corr_{periods[-1]}')), 3)} |")
+    return md, csv_rows
+
+
+def _figure(out: Path, rows: list[dict], cases, spp: int, sizes) -> Path | None:
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    from .error_character import periodogram
+    pick = [(c, n) for c in cases for n in sizes]
+    errs = {}
+    for case, n in pick:
+        hit = sorted((out / "cells" / case.name).glob(f"n{n}-ts0-spp{spp}-*.err0.npy"))
+        if hit:
+            errs[(case.name, n)] = np.load(hit[-1])
+    if not errs:
+        return None
+    fig, axes = plt.subplots(len(cases), 2 * len(sizes), figsize=(3.1 * 2 * len(sizes), 3.2 * len(cases)),
+                             squeeze=False)
+    for i, case in enumerate(cases):
+        for j, n in enumerate(sizes):
+            e = errs.get((case.name, n))
+            ax_e, ax_p = axes[i, j], axes[i, len(sizes) + j]
+            for ax in (ax_e, ax_p):
+                ax.set_xticks([]), ax.set_yticks([])
+            if e is None:
+                continue
+            lim = float(np.percentile(np.abs(e), 99)) or 1.0
+            ax_e.imshow(e, cmap="RdBu", vmin=-lim, vmax=lim, interpolation="nearest")
+            ax_e.set_title(f"{case.name}: error, {n} pts", fontsize=8)
+            P = np.fft.fftshift(periodogram(e)[0])
+            ax_p.imshow(10 * np.log10(P + 1e-20), cmap="magma", interpolation="nearest",
+                        vmin=float(np.percentile(10 * np.log10(P + 1e-20), 5)))
+            ax_p.set_title(f"error spectrum, {n} pts", fontsize=8)
+    fig.suptitle(f"bluenoise (step) at {spp} spp, tile seed 0, render seed 0: error image and its periodogram "
+                 "(DC at the centre)", fontsize=9)
+    fig.tight_layout()
+    return save_figure(fig, out / "tiles.png", dpi=80)
+
+
+def _load() -> str:
+    try:
+        return ", ".join(Path("/proc/loadavg").read_text().split()[:3])
+    except OSError:
+        return "unknown"
+
+
+def main(argv: list[str] | None = None) -> str:
+    from .bench_kernels import _cpu_name
+    ap = argparse.ArgumentParser(prog="python -m eval tile-size", description=__doc__.split("\n")[0])
+    ap.add_argument("--tiles", type=int, nargs="+", default=list(DEFAULT_TILES), help="tile_points values; the first is the baseline")
+    ap.add_argument("--spp", type=int, nargs="+", default=list(DEFAULT_SPP))
+    ap.add_argument("--cases", nargs="+", default=list(DEFAULT_CASES), help="eval samplers cases or scenes")
+    ap.add_argument("--seeds", type=int, default=DEFAULT_SEEDS, help="render seeds per tile")
+    ap.add_argument("--tile-seeds", type=int, nargs="+", default=list(DEFAULT_TILE_SEEDS))
+    ap.add_argument("--build-spp", type=int, default=16)
+    ap.add_argument("--no-build", action="store_true", help="skip the build-cost measurement (keep its last result)")
+    ap.add_argument("--out", type=Path, default=DEFAULT_OUT)
+    args = ap.parse_args(argv)
+    from . import samplers as S
+    cases = S.resolve_cases(args.cases)
+    sizes = list(args.tiles)
+    out = args.out
+    out.mkdir(parents=True, exist_ok=True)
+    run = {"command": "python -m eval " + " ".join(["tile-size"] + list(argv if argv is not None else sys.argv[2:])),
+           "machine": f"{_cpu_name()}, {os.cpu_count()} cores", "load_before": _load()}
+    t_start = time.perf_counter()
+    build_path = out / "build.json"
+    if not args.no_build:
+        build = {"load_before": _load(), "rows": build_cost(sizes, args.build_spp)}
+        build["load_after"] = _load()
+        write_text(build_path, json.dumps(build, indent=1))
+    build = json.loads(build_path.read_text()) if build_path.is_file() else None
+
+    periods_of = {spp: _periods(spp, sizes) for spp in args.spp}
+    rows, refs = [], {}
+    for case in cases:
+        for spp in args.spp:
+            for n in sizes:
+                for ts in args.tile_seeds:
+                    d = measure(case, spp, n, ts, args.seeds, periods_of[spp], out, refs)
+                    rows.append({"case": case.name, "spp": spp, "n": n, "tile_seed": ts, "seeds": args.seeds,
+                                 **{k: v for k, v in d.items() if isinstance(v, list)}, "load_s": d["load_s"]})
+    md_tables, csv_rows = _summary(rows, sizes, args.spp, cases, periods_of)
+    run["load_after"] = _load()
+    run["wall_s"] = round(time.perf_counter() - t_start, 1)
+    fig = _figure(out, rows, cases, args.spp[0], sizes)
+
+    md = [f"# The sampler's tile size: {' vs '.join(map(str, sizes))} points (issue 12, item 5)", "",
+          f"`{run['command']}`", "",
+          f"Machine: {run['machine']} (shared; load average {run['load_before']} before, {run['load_after']} after); "
+          f"{run['wall_s']} s wall.", ""]
+    if build:
+        b0 = build["rows"][0]
+        md += ["## Build cost of a table", "",
+               f"Step tile, {build['rows'][0]['spp']} spp, each size in a fresh process with an empty tile cache "
+               f"(load average {build['load_before']} before, {build['load_after']} after). CPU seconds (both "
+               f"threads counted) and, in parentheses, the ratio to {b0['n']} points in the same run.", "",
+               "| tile points | k (px) | synthesis | balancing | table (balancing + RDF repair) | + multi-jitter (`-mj`) | peak RSS MiB | moved points |",
+               "|---|---|---|---|---|---|---|---|"]
+        for r in build["rows"]:
+            cell = lambda s: f"{r[s]['cpu_s']:.1f} s ({r[s]['cpu_s'] / max(b0[s]['cpu_s'], 1e-9):.1f}×)"  # noqa: E731
+            md.append(f"| {r['n']} | {r['k']} | {cell('synthesis')} | {cell('balance')} | {cell('table')} | "
+                      f"{cell('table_mj')} | {r['peak_rss_mib']} | {r['balance']['moved']} |")
+        md.append("")
+    md += ["## Drop-in renders (`mi.render`), bluenoise(step)", "",
+           f"{args.seeds} render seeds × tile seeds {', '.join(map(str, args.tile_seeds))} per row; 160 px film; "
+           "references: eval samplers' (ldsampler, 4096 spp). 'PSNR (all renders)': mean ± sd over every render; "
+           "'per tile seed': the mean of each tile; 'seed sd': the mean over tiles of the sd over render seeds. "
+           "Lattice excess: the error's ring-normalised power on the small tile's repetition lattice over its mean "
+           "(0 dB: no trace of that period); lag corr.: the error's correlation with itself shifted by one period.",
+           *md_tables, ""]
+    if fig is not None:
+        md += [f"![error images and spectra]({fig.name})", ""]
+    write_text(out / "tiles.md", "\n".join(md) + "\n")
+    import csv
+    import io
+    buf = io.StringIO()
+    w = csv.DictWriter(buf, fieldnames=list(csv_rows[0]))
+    w.writeheader()
+    for r in csv_rows:
+        w.writerow({k: (" ".join(f"{x:.3f}" for x in v) if isinstance(v, list) else v) for k, v in r.items()})
+    write_text(out / "tiles.csv", buf.getvalue())
+    write_text(out / "run.json", json.dumps({**run, "config": {k: (str(v) if isinstance(v, Path) else v)
+                                                               for k, v in vars(args).items()}}, indent=1))
+    print("\n".join(md))
+    return str(out / "tiles.md")
