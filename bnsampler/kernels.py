@@ -158,10 +158,11 @@ SERIAL_BELOW = 2048
 # (same row ox = 1..REACH; rows oy = 1..REACH, ox = -REACH..REACH), so that every unordered cell
 # pair, and every unordered point pair, is visited exactly once (m >= 2 REACH + 1 makes the
 # offsets distinct mod m). The cell's points and those of its forward cells are gathered into one
-# contiguous buffer; each point of the cell runs over the buffer entries after its own (the
-# pairs i < j in the cell, then the forward cells) in one vectorised loop (distances, bins, f
-# by table lookup, the force on i and the reaction -F on the buffer, as in `_run`) and one scalar
-# loop (histogram increments). The buffer's reactions are added to the points once per cell.
+# contiguous buffer; each point of the cell runs the three loops of the all-pairs kernel (`_run`:
+# distances and bins vectorised; histogram and table of f scalar; force on i and reaction -F
+# vectorised) over the buffer entries after its own (the pairs i < j in the cell, then the forward
+# cells), passed as slices: a loop over ``range(a + 1, nbuf)`` instead is not vectorised. The
+# buffer's reactions are added to the points once per cell.
 #
 # Threads without atomics: a cell writes forces in its own row and the next REACH rows. The rows
 # are split into stripes of >= REACH rows (an even count, a function of m and REACH only); even

@@ -1,7 +1,8 @@
 """Backend choice for the all-pairs kernel (forces of Eq. 8 + distance histogram), measured.
 
     python -m eval bench-kernels [--n 4096] [--repeats 5]
-    python -m eval bench-kernels --cells [--sizes ...] [--r-cut 6] [--repeats 3]   (cell list: REACH, vs all pairs)
+    python -m eval bench-kernels --cells [--sizes ...] [--r-cut 6] [--wall-sizes ...] [--repeats 3]
+        (cell list: half shell against the full shell it replaced, REACH, all pairs)
 
 Implementations of the same computation (unordered pairs, n bins on [0, 0.5)):
   * numba, vectorised (the shipped kernel, `bnsampler.kernels`), float64 and float32;
@@ -218,26 +219,36 @@ def _time(fn, repeats):
     return float(np.median(ts))
 
 
-def cells(args) -> None:
-    """The cell list's neighbourhood (REACH) and its cost against all pairs, in CPU time, 1 thread.
+def _case(n, rc):
+    """Points, table and r_max of a cell-list case: r_max = rc d_hex in whole bins of 0.5 / n."""
+    p = np.random.default_rng(0).random((n, 2))
+    dh = math.sqrt(2.0 / (math.sqrt(3.0) * n))
+    nbins = int(math.ceil(rc * dh / (0.5 / n)))
+    return p, np.linspace(1e-3, 0.0, nbins), nbins * 0.5 / n
 
-    CPU time of one thread is what a loaded, shared machine distorts least; the minimum of
-    ``--repeats`` warm calls, float32 (the fast profile), r_max = r_cut d_hex with n bins per 0.5.
+
+def cells(args) -> None:
+    """The cell list: half shell (shipped) against the full shell it replaced, REACH, all pairs.
+
+    Table 1 in CPU time of one thread (what a loaded, shared machine distorts least), the minimum
+    of ``--repeats`` warm calls; table 2 in wall time on all threads, the kernels alternated call
+    by call so that both see the same load, median. float32 (the fast profile), r_max = r_cut
+    d_hex with n bins per 0.5. Both kernels are checked to give the same histogram first.
     """
     import os
-    import platform
     before = nb.get_num_threads()
-    nb.set_num_threads(1)
+    load0 = os.getloadavg()[0]
     rows = []
     try:
+        nb.set_num_threads(1)
         for n in args.sizes:
-            p = np.random.default_rng(0).random((n, 2))
-            dh = math.sqrt(2.0 / (math.sqrt(3.0) * n))
             for rc in args.r_cut:
-                nbins = int(math.ceil(rc * dh / (0.5 / n)))
-                r_max = nbins * 0.5 / n
-                f = np.linspace(1e-3, 0.0, nbins)
+                p, f, r_max = _case(n, rc)
                 row = {"n": n, "r_cut": rc}
+                Fh, hh = kernels.forces_and_histogram(p, f, r_max, dtype=np.float32, method="cells")
+                Ff, hf = full_shell(p, f, r_max, np.float32)
+                assert (hh == hf).all() and np.linalg.norm(Fh - Ff) <= 1e-5 * np.linalg.norm(Ff)
+                row["full"] = _cpu(lambda: full_shell(p, f, r_max, np.float32), args.repeats)
                 for reach in (1, 2, 3):
                     kernels.REACH = reach
                     row[f"reach{reach}"] = _cpu(lambda: kernels.forces_and_histogram(
@@ -251,21 +262,61 @@ def cells(args) -> None:
     finally:
         kernels.REACH = 2
         nb.set_num_threads(before)
-    load = os.getloadavg()[0]
-    md = ["# Cell-list kernel: neighbourhood REACH and cost against all pairs (float32, 1 thread, CPU ms per call)", "",
-          f"Machine: this project's 2-core x86_64 machine ({platform.processor() or platform.machine()}, "
-          f"{os.cpu_count()} cores), shared (load average {load:.1f} at the end). Command: "
-          f"`python -m eval bench-kernels --cells --sizes {' '.join(map(str, args.sizes))} --r-cut "
-          f"{' '.join(map(str, args.r_cut))} --repeats {args.repeats}`. Minimum of {args.repeats} warm calls. "
-          "REACH k: cells of side >= r_max / k, (2k + 1)^2 neighbour cells. `x pairs` = REACH 2 (shipped) / all pairs.", "",
-          "| n | r_cut (d_hex) | REACH 1 | REACH 2 (shipped) | REACH 3 | all pairs | x pairs |", "|---|---|---|---|---|---|---|"]
+    wall = []
+    for n in args.wall_sizes:
+        p, f, r_max = _case(n, args.r_cut[0])
+        half = lambda: kernels.forces_and_histogram(p, f, r_max, dtype=np.float32, method="cells")
+        full = lambda: full_shell(p, f, r_max, np.float32)
+        half(), full()
+        th, tf = [], []
+        for _ in range(max(args.repeats, 5)):
+            for fn, ts in ((full, tf), (half, th)):
+                t = time.perf_counter()
+                fn()
+                ts.append(time.perf_counter() - t)
+        wall.append((n, float(np.median(tf)), float(np.median(th)), float(np.median(np.array(th) / np.array(tf)))))
+        print(wall[-1], flush=True)
+    load1 = os.getloadavg()[0]
+    sizes = " ".join(map(str, args.sizes))
+    md = ["# Cell-list kernel: half shell against the full shell, REACH, all pairs (float32)", "",
+          f"Machine: this project's 2-core x86_64 machine ({_cpu_name()}, {os.cpu_count()} cores, numba "
+          f"{nb.__version__}), shared with other jobs (load average {load0:.1f} at the start, {load1:.1f} at the end). "
+          f"Command: `python -m eval bench-kernels --cells --sizes {sizes} --r-cut "
+          f"{' '.join(map(str, args.r_cut))} --wall-sizes {' '.join(map(str, args.wall_sizes))} --repeats {args.repeats}`.", "",
+          "Half shell (shipped): each unordered pair once, the reaction on j (Newton's third law). Full "
+          "shell (before, `full_shell` here): every point against all (2 REACH + 1)^2 neighbour cells, "
+          "each pair from both ends. REACH k: cells of side >= r_max / k.", "",
+          f"## CPU ms per call, 1 thread (minimum of {args.repeats} warm calls)", "",
+          "| n | r_cut (d_hex) | full shell, REACH 2 (before) | half shell REACH 1 | REACH 2 (shipped) | REACH 3 "
+          "| half / full | all pairs | shipped / all pairs |",
+          "|---|---|---|---|---|---|---|---|---|"]
     for r in rows:
         pr = r.get("pairs")
         pairs = "" if pr is None else f"{1e3 * pr:.1f}"
         ratio = "" if pr is None else f"{r['reach2'] / pr:.3f}"
-        md.append(f"| {r['n']} | {r['r_cut']:g} | {1e3 * r['reach1']:.1f} | {1e3 * r['reach2']:.1f} | "
-                  f"{1e3 * r['reach3']:.1f} | {pairs} | {ratio} |")
+        md.append(f"| {r['n']} | {r['r_cut']:g} | {1e3 * r['full']:.1f} | {1e3 * r['reach1']:.1f} | "
+                  f"{1e3 * r['reach2']:.1f} | {1e3 * r['reach3']:.1f} | {r['reach2'] / r['full']:.2f} | {pairs} | {ratio} |")
+    md += ["", f"## Wall ms per call, {before} threads, REACH 2, r_cut {args.r_cut[0]:g} d_hex "
+           f"(median of {max(args.repeats, 5)} alternated calls)", "",
+           "| n | full shell (before) | half shell (shipped) | half / full (median of per-call ratios) |",
+           "|---|---|---|---|"]
+    for n, tf, th, ratio in wall:
+        md.append(f"| {n} | {1e3 * tf:.1f} | {1e3 * th:.1f} | {ratio:.2f} |")
+    md += ["", "Wall times on a loaded machine are distorted (two threads share two cores with other "
+           "jobs, and each call waits for its slower thread); the CPU-time ratios are the cleaner ones."]
     write_text(Path(args.out) / "bench_cells.md", "\n".join(md) + "\n")
+
+
+def _cpu_name() -> str:
+    """The CPU's model name from /proc/cpuinfo, with ", AVX-512" where it has it."""
+    import platform
+    try:
+        info = Path("/proc/cpuinfo").read_text()
+    except OSError:
+        return platform.processor() or platform.machine()
+    name = next((ln.split(":", 1)[1].strip() for ln in info.splitlines() if ln.startswith("model name")),
+                platform.machine())
+    return name + (", AVX-512" if " avx512f" in info else "")
 
 
 def _cpu(fn, repeats: int) -> float:
@@ -287,6 +338,8 @@ def main(argv=None) -> None:
     ap.add_argument("--cells", action="store_true", help="the cell list: REACH 1/2/3 and against all pairs")
     ap.add_argument("--sizes", type=int, nargs="+", default=[4096, 16384, 65536, 262144])
     ap.add_argument("--r-cut", type=float, nargs="+", default=[6.0], dest="r_cut")
+    ap.add_argument("--wall-sizes", type=int, nargs="*", default=[65536, 262144],
+                    help="cells: sizes of the wall-time comparison half / full shell on all threads")
     args = ap.parse_args(argv)
     if args.cells:
         return cells(args)
