@@ -295,8 +295,8 @@ def test_half_shell_other_reach(reach, monkeypatch):
     rng = np.random.default_rng(reach)
     p = rng.random((1500, 2))
     f = rng.standard_normal(40)
-    for r_max in (0.02, 0.4 * reach / (2 * reach + 1)):
-        assert kernels.cell_grid(1500, r_max, reach) >= 2 * reach + 1
+    for r_max, m in ((0.02, None), ({1: 0.3, 3: 0.39}[reach], 2 * reach + 1)):  # m = 2 REACH + 1: the smallest grid
+        assert kernels.cell_grid(1500, r_max, reach) == (m or kernels.cell_grid(1500, r_max, reach)) >= 2 * reach + 1
         Fc, hc, Fp, hp = _both(p, f, r_max)
         np.testing.assert_array_equal(hc, hp)
         np.testing.assert_allclose(Fc, Fp, rtol=0, atol=1e-10 * np.abs(Fp).max())
