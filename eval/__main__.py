@@ -24,6 +24,7 @@ COMMANDS = {
     "fig10": "fig10",
     "samplers": "samplers",
     "tile-size": "tile_size",
+    "bench-threads": "bench_threads",
 }
 
 

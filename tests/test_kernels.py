@@ -310,3 +310,20 @@ def test_auto_falls_back_to_all_pairs_for_large_r_max():
         kernels.pair_histogram(np.random.default_rng(0).random((10, 2)), 10, method="grid")
     with pytest.raises(ValueError, match="finite"):
         kernels.pair_histogram(np.array([[0.1, np.nan], [0.2, 0.2]]), 10)
+
+
+def test_import_sets_passive_omp_wait_policy_unless_set():
+    """bnsampler makes idle OpenMP threads sleep (eval/results/kernels/bench_threads.md), but an
+    explicit setting of the user's, or the benchmark's opt-out, is left alone."""
+    import os
+    import subprocess
+    import sys
+    code = "import os, bnsampler; print(os.environ.get('OMP_WAIT_POLICY'))"
+    for preset, expect in ((None, "PASSIVE"), ("ACTIVE", "ACTIVE"), ("keep", "None")):
+        env = {k: v for k, v in os.environ.items() if k not in ("OMP_WAIT_POLICY", "BNSAMPLER_KEEP_OMP_WAIT_POLICY")}
+        if preset == "keep":
+            env["BNSAMPLER_KEEP_OMP_WAIT_POLICY"] = "1"
+        elif preset is not None:
+            env["OMP_WAIT_POLICY"] = preset
+        out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, check=True)
+        assert out.stdout.strip() == expect, (preset, out.stdout, out.stderr)
