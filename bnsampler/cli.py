@@ -8,6 +8,7 @@ import os
 import sys
 
 from . import __version__, patterns
+from .methods.common import AUTO_R_CUT
 
 
 def _parse_value(text: str):
@@ -133,7 +134,7 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--max-iterations", type=int, dest="max_iterations")
     s.add_argument("--dtype", choices=["float32", "float64"])
     s.add_argument("--r-cut", type=float, dest="r_cut",
-                   help="force/RDF cut-off in units of d_hex (default auto: all pairs up to 16384 points, 6 beyond)")
+                   help=f"force/RDF cut-off in units of d_hex (default auto: {AUTO_R_CUT})")
     s.add_argument("--all-pairs", action="store_true", dest="all_pairs",
                    help="no cut-off: every pair on [0, 0.5] (the paper; cost n^2 per iteration)")
     s.add_argument("--start", choices=["random", "jittered"], help="start set (default random)")

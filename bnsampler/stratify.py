@@ -259,12 +259,10 @@ def block_offsets(points, k: int, spp: int) -> np.ndarray:
 def own_rdf_target(points, r_cut="auto") -> np.ndarray:
     """A point set's own smoothed RDF on its synthesis grid, on the bins below ``r_cut``.
 
-    ``r_cut`` as in `bnsampler.synthesis.synthesize` (``"auto"``: all pairs up to
-    ``ALL_PAIRS_UP_TO`` points, 6 d_hex beyond). Without a cut-off this is
+    ``r_cut`` as in `bnsampler.synthesis.synthesize` (``"auto"``: `resolve_r_cut`). Without a cut-off this is
     `bnsampler.synthesis.rdf_target_of` bit for bit; with one, the histogram counts only the pairs
-    the descent itself sees (the cell-list kernel: linear cost in n, where all pairs is n^2 and
-    took most of a 65536-point table's build) and is smoothed the same way as the descent's own
-    RDF on those bins. The target the sampler's RDF repair and `stratify_block` pull back to.
+    the descent itself sees (the cell-list kernel: linear cost in n, where all pairs is n^2)
+    and is smoothed the same way as the descent's own RDF on those bins. The target the sampler's RDF repair and `stratify_block` pull back to.
 
     >>> from bnsampler.synthesis import rdf_target_of
     >>> p = np.random.default_rng(0).random((256, 2))

@@ -27,6 +27,7 @@ import io
 import json
 import math
 import os
+import re
 import platform
 import resource
 import subprocess
@@ -194,11 +195,12 @@ def cutoff(args) -> None:
     out = Path(args.out)
     cells = out / "cells"
     rows = []
+    lab = lambda rc: "all pairs" if rc is None else f"{rc:g}"  # noqa: E731
     if not args.table_only:
         _warm_up()
     for n in args.sizes:
         seeds = args.seeds
-        for rc in CUTOFFS:
+        for rc in args.r_cuts:
             cell = cells / f"cutoff-n{n}-r{rc}-s{seeds}.json"
             done = sorted(cells.glob(f"cutoff-n{n}-r{rc}-s*.json"))  # a finished cell of any seed count
             cell = cell if cell.is_file() or not done or args.redo else done[-1]
@@ -226,37 +228,44 @@ def cutoff(args) -> None:
         noise = float(np.sqrt(np.mean(2.0 * Pb.var(axis=0, ddof=1) / len(Pb)))) if len(Pb) > 1 else float("nan")
         for r in grp:
             P = np.array(r["_P"])[:, sel]
+            om = [analysis.omega(nu, np.array(Ps), n) for Ps in r["_P"]]
+            r["omega_set_mean"] = float(np.mean(om))
+            r["omega_set_sd"] = float(np.std(om, ddof=1)) if len(om) > 1 else float("nan")
             r["spectrum_rms"] = float(np.sqrt(np.mean((P.mean(0) - Pb.mean(0)) ** 2)))
             r["spectrum_noise"] = noise
             r["time_ratio"] = r["seconds"] / base["seconds"]
             r["cpu_ratio"] = r["cpu"] / base["cpu"]
-    lab = lambda rc: "all pairs" if rc is None else f"{rc:g}"  # noqa: E731
     md = [f"# Synthesis: cost against accuracy of the cut-off r_cut (step blue noise, fast profile)", "",
           f"Machine: this project's 2-core x86_64 machine ({machine()}), shared with other jobs "
           "(load averages before/after each row below). Command: "
-          f"`python -m eval bench-synthesis --cutoff --sizes {' '.join(map(str, args.sizes))} --seeds {args.seeds}`.",
+          f"`python -m eval bench-synthesis --cutoff --sizes {' '.join(map(str, args.sizes))} --seeds {args.seeds}"
+          + ("" if args.r_cuts == CUTOFFS else " --r-cuts " + " ".join(lab(x) if x else "all" for x in args.r_cuts))
+          + ("" if args.table_name == "synthesis_cutoff" else f" --table-name {args.table_name}") + "`.",
           "r_cut in units of d_hex; forces, histogram and E on [0, r_cut d_hex] (cell list); "
           "`all pairs` is the baseline of the same run (r_cut = None, [0, 0.5]). Time ratios are against it "
           "(wall and CPU seconds per set). `RDF err` is Heck et al.'s E over the *full* [0, 0.5] "
           "(`bnsampler.methods.rdf_error`), nu_eff / Omega from the spectrum averaged over the sets, "
+          "`Omega per set` the mean and standard deviation of the sets' own Omega (its seed spread), "
           f"`spec. dev.` the RMS difference of the averaged radial spectrum from the all-pairs one on "
           f"0 < nu <= {SPEC_RANGE} nu_max, against its noise floor (the RMS standard error of a difference "
           "of two such means, from the all-pairs sets' spread).", "",
-          "| n | sets | r_cut | s/set | x all pairs (wall) | x all pairs (CPU) | iterations | nu_eff | Omega | RDF err [0,0.5] | spec. dev. | noise floor | load before/after |",
-          "|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
+          "| n | sets | r_cut | s/set | x all pairs (wall) | x all pairs (CPU) | iterations | nu_eff | Omega | Omega per set | RDF err [0,0.5] | spec. dev. | noise floor | load before/after |",
+          "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for r in rows:
         md.append(f"| {r['n']} | {r['seeds']} | {lab(r['r_cut'])} | {r['seconds']:.2f} | {r['time_ratio']:.3f} | {r['cpu_ratio']:.3f} | "
-                  f"{r['iterations']:.0f} | {r['nu_eff']:.3f} | {r['omega']:.4f} | {r['rdf_error_full']:.4f} | "
+                  f"{r['iterations']:.0f} | {r['nu_eff']:.3f} | {r['omega']:.4f} | {r['omega_set_mean']:.4f} ± {r['omega_set_sd']:.4f} | "
+                  f"{r['rdf_error_full']:.4f} | "
                   f"{r['spectrum_rms']:.4f} | {r['spectrum_noise']:.4f} | "
                   f"{r['load_before'][0]:.1f} / {r['load_after'][0]:.1f} |")
-    write_text(out / "synthesis_cutoff.md", "\n".join(md) + "\n")
+    write_text(out / f"{args.table_name}.md", "\n".join(md) + "\n")
     buf = io.StringIO()
     cols = ["n", "r_cut", "seeds", "seconds", "cpu", "time_ratio", "cpu_ratio", "iterations", "nu_eff", "omega",
+            "omega_set_mean", "omega_set_sd",
             "delta_min", "rdf_error_full", "spectrum_rms", "spectrum_noise"]
     w = csv.DictWriter(buf, fieldnames=cols, extrasaction="ignore")
     w.writeheader()
     w.writerows(rows)
-    write_text(out / "synthesis_cutoff.csv", buf.getvalue())
+    write_text(out / f"{args.table_name}.csv", buf.getvalue())
 
 
 def _read_record(cell: Path) -> dict | None:
@@ -403,7 +412,19 @@ def main(argv=None) -> None:
     ap.add_argument("--max-iterations", type=int, default=None, dest="max_iterations",
                     help="scaling: cap the runs of the --partial sizes (ms/iteration and RSS only)")
     ap.add_argument("--partial", type=int, nargs="*", default=[], help="scaling: sizes run with --max-iterations")
+    ap.add_argument("--r-cuts", nargs="+", default=None, dest="r_cuts",
+                    help="cutoff: the r_cut values (d_hex; 'all' = all pairs, the baseline; default all 12 8 6 5 4 3)")
+    ap.add_argument("--table-name", default="synthesis_cutoff", dest="table_name",
+                    help="cutoff: name of the .md/.csv table written under --out")
     args = ap.parse_args(argv)
+    try:
+        args.r_cuts = CUTOFFS if args.r_cuts is None else [None if x == "all" else float(x) for x in args.r_cuts]
+    except ValueError:
+        ap.error(f"--r-cuts takes numbers (d_hex) or 'all', got {args.r_cuts}")
+    if None not in args.r_cuts or any(x is not None and x <= 0 for x in args.r_cuts):
+        ap.error("--r-cuts must include 'all' (the baseline) and positive cut-offs")
+    if not re.fullmatch(r"[A-Za-z0-9_-]+", args.table_name):
+        ap.error(f"--table-name must be letters, digits, '_' or '-', got {args.table_name!r}")
     if args.cutoff and args.sizes == SCALING_SIZES:
         args.sizes = [4096, 16384]
     (scaling if args.scaling else cutoff if args.cutoff else startup if args.startup else sweep)(args)

@@ -35,7 +35,7 @@ from ..units import d_hex
 from ..validation import is_int, is_real
 
 __all__ = ["SynthesisError", "MethodError", "SynthesisResult", "Progress", "DEFAULTS", "PROFILES",
-           "DEFAULT_R_CUT", "ALL_PAIRS_UP_TO", "resolve_r_cut", "synthesis_bins", "cutoff_bins", "cutoff_taper", "target_rdf", "rdf_target_of",
+           "DEFAULT_R_CUT", "ALL_PAIRS_UP_TO", "NEUTRAL_R_CUT", "NEUTRAL_FROM", "NEUTRAL_UP_TO", "AUTO_R_CUT", "resolve_r_cut", "synthesis_bins", "cutoff_bins", "cutoff_taper", "target_rdf", "rdf_target_of",
            "start_points", "separate_coincident", "prepare", "check_options", "check_n", "Clock",
            "describe_target", "d_hex", "is_int", "is_real", "common_checks"]
 
@@ -87,13 +87,18 @@ DEFAULTS: dict[str, Any] = dict(
     start="random",       # start set when no init is given: "random" (the paper) or "jittered"
 )
 
-# The cut-off of the fast profile, in units of d_hex, chosen from the accuracy/time table
-# (eval/results/synthesis/synthesis_cutoff.md): 6 d_hex is the knee (below it Omega rises again
-# several-fold), but any cut-off raises Omega above the all-pairs value, more so as n grows. So
-# "auto" keeps all pairs where they are affordable (n <= ALL_PAIRS_UP_TO: the shipped tiles'
-# quality unchanged) and cuts at DEFAULT_R_CUT beyond, where all pairs are not.
+# The cut-off of the fast profile ("auto"), in units of d_hex, chosen from the accuracy/time
+# tables (eval/results/synthesis/synthesis_cutoff.md, cutoff_neutral.md): from NEUTRAL_FROM to
+# NEUTRAL_UP_TO points NEUTRAL_R_CUT keeps the all-pairs quality (nu_eff, Omega within their seed
+# spread) at a fraction of the time; at 16384 points no cut-off up to 12 d_hex does, so all pairs
+# are kept up to ALL_PAIRS_UP_TO (and below NEUTRAL_FROM, where they are cheap); beyond, where
+# all pairs are out of reach, DEFAULT_R_CUT is the knee.
+NEUTRAL_R_CUT = 12.0
+NEUTRAL_FROM, NEUTRAL_UP_TO = 2048, 4096
 DEFAULT_R_CUT = 6.0
 ALL_PAIRS_UP_TO = 16384
+AUTO_R_CUT = (f"{NEUTRAL_R_CUT:g} d_hex for {NEUTRAL_FROM}-{NEUTRAL_UP_TO} points, {DEFAULT_R_CUT:g} beyond "
+              f"{ALL_PAIRS_UP_TO}, all pairs otherwise")  # "auto" in words, for help texts
 
 # "fast": the operating point the shipped tiles, the patterns and `bnsampler generate` use, chosen
 # from the accuracy/time sweeps (eval/results/synthesis/synthesis_sweep.md, synthesis_cutoff.md):
@@ -106,13 +111,16 @@ PROFILES: dict[str, dict[str, Any]] = {
 
 
 def resolve_r_cut(n: int, r_cut) -> float | None:
-    """``r_cut`` in d_hex for ``n`` points: ``"auto"`` is None (all pairs) up to `ALL_PAIRS_UP_TO`
-    points and `DEFAULT_R_CUT` beyond; None and numbers are returned as they are.
+    """``r_cut`` in d_hex for ``n`` points; ``"auto"``: `NEUTRAL_R_CUT` from `NEUTRAL_FROM` to
+    `NEUTRAL_UP_TO` points, `DEFAULT_R_CUT` beyond `ALL_PAIRS_UP_TO`, None (all pairs) otherwise.
+    None and numbers are returned as they are.
 
-    >>> resolve_r_cut(4096, "auto"), resolve_r_cut(65536, "auto"), resolve_r_cut(4096, 3.0)
-    (None, 6.0, 3.0)
+    >>> [resolve_r_cut(n, "auto") for n in (1024, 2048, 4096, 16384, 65536)], resolve_r_cut(4096, 3.0)
+    ([None, 12.0, 12.0, None, 6.0], 3.0)
     """
     if isinstance(r_cut, str) and r_cut == "auto":
+        if NEUTRAL_FROM <= n <= NEUTRAL_UP_TO:
+            return NEUTRAL_R_CUT
         return None if n <= ALL_PAIRS_UP_TO else DEFAULT_R_CUT
     return r_cut
 

@@ -7,7 +7,7 @@ parameter too, with the defaults of the ``fast`` profile (`bnsampler.synthesis.P
 from __future__ import annotations
 
 from .. import spectra
-from ..methods.common import PROFILES, SynthesisResult
+from ..methods.common import AUTO_R_CUT, PROFILES, SynthesisResult
 from . import Pattern, register
 
 # The profiles ("fast": the shipped tiles' and the CLI's; "paper": Sec. 4 verbatim) and every
@@ -23,7 +23,7 @@ _SYNTH_PARAMS = {
     "t_min": (PROFILE["t_min"], "stop when T falls below this"),
     "max_iterations": (PROFILE["max_iterations"], "iteration cap (None: none)"),
     "dtype": (PROFILE["dtype"], "float32 or float64 force arithmetic"),
-    "r_cut": (PROFILE["r_cut"], "forces and RDF on [0, r_cut d_hex] (None: all pairs; auto: all pairs up to 16384 points, 6 beyond)"),
+    "r_cut": (PROFILE["r_cut"], f"forces and RDF on [0, r_cut d_hex] (None: all pairs; auto: {AUTO_R_CUT})"),
     "start": (PROFILE["start"], "start set: random or jittered"),
     "exact_forces": (PROFILE["exact_forces"], "recompute the histogram before the forces (2x cost)"),
 }
