@@ -25,6 +25,7 @@ COMMANDS = {
     "samplers": "samplers",
     "tile-size": "tile_size",
     "bench-threads": "bench_threads",
+    "farfield": "farfield",
 }
 
 
