@@ -39,6 +39,7 @@ import numpy as np
 
 from bnsampler import analysis, spectra
 from bnsampler.atomic import write_text
+from bnsampler.methods.common import DEFAULT_R_CUT, resolve_r_cut
 from bnsampler.synthesis import synthesize
 
 PAPER = dict(alpha=0.9, stuck_window=20, dtype="float64", exact_forces=False)
@@ -303,7 +304,8 @@ def scaling(args) -> None:
     out = Path(args.out)
     cells = out / "cells"
     runs = [(n, {}) for n in args.sizes]
-    runs += [(n, {"r_cut": None}) for n in args.sizes if n <= args.all_pairs_up_to]    # the baseline
+    runs += [(n, {"r_cut": None}) for n in args.sizes                                 # the baseline, where
+             if n <= args.all_pairs_up_to and resolve_r_cut(n, "auto") is not None]  # "auto" cuts
     runs += [(n, {"start": "jittered"}) for n in args.sizes if n in args.jittered]       # issue 12 item 4
     if not args.table_only:
         _warm_up()
@@ -327,7 +329,7 @@ def scaling(args) -> None:
             write_text(cell, json.dumps(rec))
         rows.append(rec)
         print(f"[bench] {rec}", file=sys.stderr, flush=True)
-    cut_all = [r for r in rows if r["kernel"] == "cells" and "start" not in r["options"]]
+    cut_all = [r for r in rows if r["kernel"] == "cells" and r["r_cut"] == DEFAULT_R_CUT and "start" not in r["options"]]
     slope = float("nan")
     if len(cut_all) >= 2:
         x = np.log([r["n"] for r in cut_all])
@@ -343,10 +345,10 @@ def scaling(args) -> None:
                                                  f"{' '.join(map(str, args.partial))}" if args.max_iterations else "") + "`.",
           f"Profile: {json.dumps(prof)}. `kernel` cells = the cell list (forces and E on [0, r_cut d_hex]), pairs = "
           "all pairs (r_cut None, the baseline; `x pairs` is the ratio of CPU seconds per iteration to it at the same n, "
-          "same run, in CPU time since the load changed between rows). The rows before the fast profile's r_cut became 'auto' ran with r_cut = 6 at every n, as the r_cut column says. CPU s = process CPU time, both threads (less load-dependent than wall seconds). Final E is measured on each row's own range ([0, r_cut d_hex] or [0, 0.5]): compare it within a kernel only. Seconds are the whole process minus start-up (the synthesis call, target RDF included); "
+          "same run, in CPU time since the load changed between rows). CPU s = process CPU time, both threads (less load-dependent than wall seconds). Final E is measured on each row's own range ([0, r_cut d_hex] or [0, 0.5]): compare it within a kernel only. Seconds are the whole process minus start-up (the synthesis call, target RDF included); "
           "peak RSS is the process's maximum resident set (Python, numba, numpy included). Rows marked `capped` "
           "ran only the first iterations (ms per iteration and RSS measured, seconds not a full run).", "",
-          f"Log-log slope of ms per iteration against n over the cell-list rows: **{slope:.2f}** "
+          f"Log-log slope of ms per iteration against n over the cell-list rows at r_cut = {DEFAULT_R_CUT:g}: **{slope:.2f}** "
           "(1 = linear; all pairs is 2).", "",
           "| n | kernel | r_cut | start | seconds | CPU s | iterations | ms / iteration | x pairs | peak RSS (MiB) | final E | load before/after |",
           "|---|---|---|---|---|---|---|---|---|---|---|---|"]
