@@ -71,6 +71,18 @@ def _since(t0) -> dict:
     return {"cpu_s": round(c - t0[0], 2), "wall_s": round(w - t0[1], 2)}
 
 
+def _warm_kernels() -> None:
+    """Compile (or load from numba's cache) every kernel variant a build calls, so that no
+    stage's time includes compilation: all pairs and the cell list, float32 and float64, on
+    enough points for the threaded kernels."""
+    from bnsampler import kernels
+    p = np.random.default_rng(0).random((4096, 2))
+    for r_max in (0.5, 0.05):
+        kernels.pair_histogram(p, 64, r_max)
+        for dtype in (np.float32, np.float64):
+            kernels.forces_and_histogram(p, np.zeros(64), r_max, dtype=dtype)
+
+
 def _build_one(n: int, spp: int) -> dict:
     """Stage times of one table build in this process (run by `build_cost` in a child)."""
     import resource
@@ -79,7 +91,11 @@ def _build_one(n: int, spp: int) -> dict:
     from bnsampler.mitsuba import mapping, tables
     k = mapping.tile_side(spp, n)
     n = spp * k * k
-    out = {"n": n, "spp": spp, "k": k}
+    from bnsampler.methods.common import resolve_r_cut
+    out = {"n": n, "spp": spp, "k": k, "r_cut": resolve_r_cut(n, "auto")}  # what the fast profile used
+    t = _clock()
+    _warm_kernels()
+    out["warm_up"] = _since(t)
     t = _clock()
     pts, meta = tiles.build_tile(PATTERN, n, 0)
     out["synthesis"] = {**_since(t), "iterations": meta.get("iterations")}
@@ -237,7 +253,7 @@ def _figure(out: Path, rows: list[dict], cases, spp: int, sizes) -> Path | None:
     fig.suptitle(f"bluenoise (step) at {spp} spp, tile seed 0, render seed 0: error image and its periodogram "
                  "(DC at the centre)", fontsize=9)
     fig.tight_layout()
-    return save_figure(fig, out / "tiles.png", dpi=80)
+    return save_figure(fig, out / "tiles.png", dpi=36)
 
 
 def _load() -> str:
@@ -264,12 +280,14 @@ def main(argv: list[str] | None = None) -> str:
     sizes = list(args.tiles)
     out = args.out
     out.mkdir(parents=True, exist_ok=True)
-    run = {"command": "python -m eval " + " ".join(["tile-size"] + list(argv if argv is not None else sys.argv[2:])),
+    given = [a for a in (argv if argv is not None else sys.argv[2:]) if a != "--no-build"]
+    run = {"command": "python -m eval " + " ".join(["tile-size"] + given),  # --no-build reuses its build.json
            "machine": f"{_cpu_name()}, {os.cpu_count()} cores", "load_before": _load()}
     t_start = time.perf_counter()
     build_path = out / "build.json"
     if not args.no_build:
-        build = {"load_before": _load(), "rows": build_cost(sizes, args.build_spp)}
+        build = {"load_before": _load(), "date": time.strftime("%Y-%m-%d %H:%M"),
+                 "rows": build_cost(sizes, args.build_spp)}
         build["load_after"] = _load()
         write_text(build_path, json.dumps(build, indent=1))
     build = json.loads(build_path.read_text()) if build_path.is_file() else None
@@ -291,18 +309,21 @@ def main(argv: list[str] | None = None) -> str:
     md = [f"# The sampler's tile size: {' vs '.join(map(str, sizes))} points (issue 12, item 5)", "",
           f"`{run['command']}`", "",
           f"Machine: {run['machine']} (shared; load average {run['load_before']} before, {run['load_after']} after); "
-          f"{run['wall_s']} s wall.", ""]
+          f"{run['wall_s']} s wall (cells already under OUT/cells are not rendered again; the cells took "
+          f"{sum(r['load_s'] + sum(r['seconds']) for r in rows):.0f} s when rendered: table builds and renders).", ""]
     if build:
         b0 = build["rows"][0]
         md += ["## Build cost of a table", "",
-               f"Step tile, {build['rows'][0]['spp']} spp, each size in a fresh process with an empty tile cache "
+               f"Step tile, {build['rows'][0]['spp']} spp, each size in a fresh process with an empty tile cache and "
+               f"its kernels compiled first ({build.get('date', '')}; the fast profile's r_cut 'auto' as it "
+               "resolved then, which the repair and the stratification use too) "
                f"(load average {build['load_before']} before, {build['load_after']} after). CPU seconds (both "
                f"threads counted) and, in parentheses, the ratio to {b0['n']} points in the same run.", "",
-               "| tile points | k (px) | synthesis | balancing | table (balancing + RDF repair) | + multi-jitter (`-mj`) | peak RSS MiB | moved points |",
-               "|---|---|---|---|---|---|---|---|"]
+               "| tile points | k (px) | r_cut 'auto' (d_hex) | synthesis | balancing | table (balancing + RDF repair) | `-mj` table (+ stratification) | peak RSS MiB | moved points |",
+               "|---|---|---|---|---|---|---|---|---|"]
         for r in build["rows"]:
             cell = lambda s: f"{r[s]['cpu_s']:.1f} s ({r[s]['cpu_s'] / max(b0[s]['cpu_s'], 1e-9):.1f}×)"  # noqa: E731
-            md.append(f"| {r['n']} | {r['k']} | {cell('synthesis')} | {cell('balance')} | {cell('table')} | "
+            md.append(f"| {r['n']} | {r['k']} | {r.get('r_cut') or 'all pairs'} | {cell('synthesis')} | {cell('balance')} | {cell('table')} | "
                       f"{cell('table_mj')} | {r['peak_rss_mib']} | {r['balance']['moved']} |")
         md.append("")
     md += ["## Drop-in renders (`mi.render`), bluenoise(step)", "",
