@@ -33,7 +33,7 @@ from .errors import BNSamplerError
 
 __all__ = ["StratifyError", "NROOKS_SUFFIX", "split_pattern", "INSET", "DEFAULT_ITERATIONS", "DEFAULT_TEMPERATURE", "stratum_counts",
            "stratification_defect", "project_strata", "block_points", "block_offsets", "stratify_block",
-           "valid_strata", "MJ_SUFFIX", "jitter_grid", "jitter_counts", "project_multijitter", "own_rdf_target"]
+           "valid_strata", "MJ_SUFFIX", "jitter_grid", "jitter_counts", "project_multijitter"]
 
 #: Least distance (in pixels) of a projected sample from its stratum's edges: float32 arithmetic
 #: on ``pixel + offset`` and the sampler's ``1 - x`` flips must not move it to the next stratum.
@@ -256,29 +256,6 @@ def block_offsets(points, k: int, spp: int) -> np.ndarray:
     return q - np.stack([cells % k, cells // k], 1)[:, None, :]
 
 
-def own_rdf_target(points, r_cut="auto") -> np.ndarray:
-    """A point set's own smoothed RDF on its synthesis grid, on the bins below ``r_cut``.
-
-    ``r_cut`` as in `bnsampler.synthesis.synthesize` (``"auto"``: `resolve_r_cut`). Without a cut-off this is
-    `bnsampler.synthesis.rdf_target_of` bit for bit; with one, the histogram counts only the pairs
-    the descent itself sees (the cell-list kernel: linear cost in n, where all pairs is n^2)
-    and is smoothed the same way as the descent's own RDF on those bins. The target the sampler's RDF repair and `stratify_block` pull back to.
-
-    >>> from bnsampler.synthesis import rdf_target_of
-    >>> p = np.random.default_rng(0).random((256, 2))
-    >>> bool(np.array_equal(own_rdf_target(p), rdf_target_of(p))), own_rdf_target(p, 4.0).shape
-    (True, (138,))
-    """
-    from .kernels import pair_histogram
-    from .methods.common import cutoff_bins, resolve_r_cut, synthesis_bins
-    from .rdf import gaussian_smooth, rdf_from_histogram
-    pts = np.asarray(points, dtype=np.float64)
-    n = len(pts)
-    n_bins, smoothing = synthesis_bins(n)
-    nb, r_max = cutoff_bins(n, n_bins, resolve_r_cut(n, r_cut))
-    return gaussian_smooth(rdf_from_histogram(pair_histogram(pts, nb, r_max), n, r_max), smoothing)
-
-
 def stratify_block(offsets, k: int, *, strata: int | None = None, iterations: int = DEFAULT_ITERATIONS,
                    temperature: float = DEFAULT_TEMPERATURE, alpha: float = 0.8, stuck_window: int = 3,
                    target_points=None, placement: str = "clamp") -> tuple[np.ndarray, dict]:
@@ -304,6 +281,7 @@ def stratify_block(offsets, k: int, *, strata: int | None = None, iterations: in
     >>> new.shape, stratification_defect(new), info["defect_before"] > 0
     ((4, 16, 2), 0.0, True)
     """
+    from .methods.common import bounded_cost_r_cut, rdf_target_of
     from .synthesis import synthesize
 
     off = _check_offsets(offsets)
@@ -322,7 +300,8 @@ def stratify_block(offsets, k: int, *, strata: int | None = None, iterations: in
     src = block_points(off, k) if target_points is None else np.asarray(target_points, dtype=np.float64)
     if src.shape != (n, 2):
         raise StratifyError(f"target_points must have shape ({n}, 2), got {src.shape}")
-    g_t = own_rdf_target(src)
+    r_cut = bounded_cost_r_cut(n)
+    g_t = rdf_target_of(src, r_cut)
     cells = np.arange(k * k)
     base = np.stack([cells % k, cells // k], 1)[:, None, :].astype(np.float64)
 
@@ -333,10 +312,10 @@ def stratify_block(offsets, k: int, *, strata: int | None = None, iterations: in
 
     defect0 = stratification_defect(off, m)
     start = constrain(block_points(off, k))
-    e_proj = float(np.sqrt(np.sum((own_rdf_target(start) - g_t) ** 2)))
+    e_proj = float(np.sqrt(np.sum((rdf_target_of(start, r_cut) - g_t) ** 2)))
     pts, e_after = start, e_proj
     if iterations and spp > 1 and (m > 1 or mj):
-        res = synthesize(g_t, n, init=start, r_cut="auto", t_start=temperature, alpha=alpha, stuck_window=stuck_window,
+        res = synthesize(g_t, n, init=start, r_cut=r_cut, t_start=temperature, alpha=alpha, stuck_window=stuck_window,
                          t_min=min(1e-3, temperature / 2), max_iterations=int(iterations), constrain=constrain)
         pts, e_after = res.points, float(res.energy)
     new = block_offsets(pts, k, spp)

@@ -35,7 +35,7 @@ from ..units import d_hex
 from ..validation import is_int, is_real
 
 __all__ = ["SynthesisError", "MethodError", "SynthesisResult", "Progress", "DEFAULTS", "PROFILES",
-           "DEFAULT_R_CUT", "ALL_PAIRS_UP_TO", "NEUTRAL_R_CUT", "NEUTRAL_FROM", "NEUTRAL_UP_TO", "AUTO_R_CUT", "resolve_r_cut", "synthesis_bins", "cutoff_bins", "cutoff_taper", "target_rdf", "rdf_target_of",
+           "DEFAULT_R_CUT", "ALL_PAIRS_UP_TO", "NEUTRAL_R_CUT", "NEUTRAL_FROM", "NEUTRAL_UP_TO", "AUTO_R_CUT", "resolve_r_cut", "bounded_cost_r_cut", "synthesis_bins", "cutoff_bins", "cutoff_taper", "target_rdf", "rdf_target_of",
            "start_points", "separate_coincident", "prepare", "check_options", "check_n", "Clock",
            "describe_target", "d_hex", "is_int", "is_real", "common_checks"]
 
@@ -110,18 +110,26 @@ PROFILES: dict[str, dict[str, Any]] = {
 }
 
 
+def bounded_cost_r_cut(n: int) -> float | None:
+    """The cut-off only where all pairs are out of reach: None up to `ALL_PAIRS_UP_TO` points,
+    `DEFAULT_R_CUT` beyond. What the sampler's RDF repair and stratification use (the shipped
+    tables were built with it; the neutral cut-off of "auto" was measured for synthesis only).
+
+    >>> bounded_cost_r_cut(4096), bounded_cost_r_cut(65536)
+    (None, 6.0)
+    """
+    return None if n <= ALL_PAIRS_UP_TO else DEFAULT_R_CUT
+
+
 def resolve_r_cut(n: int, r_cut) -> float | None:
     """``r_cut`` in d_hex for ``n`` points; ``"auto"``: `NEUTRAL_R_CUT` from `NEUTRAL_FROM` to
-    `NEUTRAL_UP_TO` points, `DEFAULT_R_CUT` beyond `ALL_PAIRS_UP_TO`, None (all pairs) otherwise.
-    None and numbers are returned as they are.
+    `NEUTRAL_UP_TO` points, else `bounded_cost_r_cut`. None and numbers are returned as they are.
 
     >>> [resolve_r_cut(n, "auto") for n in (1024, 2048, 4096, 16384, 65536)], resolve_r_cut(4096, 3.0)
     ([None, 12.0, 12.0, None, 6.0], 3.0)
     """
     if isinstance(r_cut, str) and r_cut == "auto":
-        if NEUTRAL_FROM <= n <= NEUTRAL_UP_TO:
-            return NEUTRAL_R_CUT
-        return None if n <= ALL_PAIRS_UP_TO else DEFAULT_R_CUT
+        return NEUTRAL_R_CUT if NEUTRAL_FROM <= n <= NEUTRAL_UP_TO else bounded_cost_r_cut(n)
     return r_cut
 
 
@@ -213,17 +221,24 @@ def target_rdf(target, n: int, r: np.ndarray) -> np.ndarray:
     return g
 
 
-def rdf_target_of(points: np.ndarray) -> np.ndarray:
+def rdf_target_of(points: np.ndarray, r_cut=None) -> np.ndarray:
     """A point set's own smoothed RDF on the synthesis grid of its n: a tabulated target g_t.
 
-    What the sampler's RDF repair and the stratification pull a modified tile back to.
+    What the sampler's RDF repair and the stratification pull a modified tile back to. ``r_cut``
+    as in `bnsampler.synthesis.synthesize`: with a cut-off only the bins below it, from the pairs
+    the descent itself sees (the cell list: linear cost in n), smoothed as the descent smooths.
+
+    >>> p = np.random.default_rng(0).random((256, 2))
+    >>> rdf_target_of(p).shape, rdf_target_of(p, 4.0).shape
+    ((256,), (138,))
     """
     from ..kernels import pair_histogram
     from ..rdf import gaussian_smooth, rdf_from_histogram
     pts = validate_points(points)
     n = len(pts)
     n_bins, smoothing = synthesis_bins(n)
-    return gaussian_smooth(rdf_from_histogram(pair_histogram(pts, n_bins), n), smoothing)
+    nb, r_max = cutoff_bins(n, n_bins, resolve_r_cut(n, r_cut))
+    return gaussian_smooth(rdf_from_histogram(pair_histogram(pts, nb, r_max), n, r_max), smoothing)
 
 
 START = ("random", "jittered")

@@ -235,16 +235,17 @@ def repair_rdf(balanced: np.ndarray, source: np.ndarray, k: int, *, iterations: 
     the target, and clamps each point to its pixel after every step, so the per-pixel counts stay
     exact. Returns ``(points, info)`` with the energies ``E = ||g - g_source||`` before and after.
     """
-    from ..stratify import own_rdf_target
+    from ..methods.common import bounded_cost_r_cut, rdf_target_of
     from ..synthesis import synthesize
 
     n = len(source)
-    g_t = own_rdf_target(source, "auto")  # the same cut-off as the descent below
+    r_cut = bounded_cost_r_cut(n)
+    g_t = rdf_target_of(source, r_cut)  # the same cut-off as the descent below
     pts = np.asarray(balanced, dtype=np.float64)
     cell = np.minimum((pts * k).astype(np.int64), k - 1)
     lo = (cell + _INSET) / k
     hi = (cell + 1 - _INSET) / k
-    res = synthesize(g_t, n, init=pts, r_cut="auto", t_start=temperature, alpha=alpha, stuck_window=stuck_window,
+    res = synthesize(g_t, n, init=pts, r_cut=r_cut, t_start=temperature, alpha=alpha, stuck_window=stuck_window,
                      max_iterations=iterations, constrain=lambda p: np.clip(p, lo, hi))
     return res.points, {"energy_before": float(res.history[0, 1]) if len(res.history) else res.energy,
                         "energy_after": res.energy}
