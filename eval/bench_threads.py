@@ -26,7 +26,9 @@ from pathlib import Path
 
 from bnsampler.atomic import write_text
 
-POLICIES = ("unset", "PASSIVE", "ACTIVE")
+# label -> (OMP_WAIT_POLICY or None, GOMP_SPINCOUNT or None)
+POLICIES = {"unset": (None, None), "PASSIVE": ("PASSIVE", None), "ACTIVE": ("ACTIVE", None),
+            "spin 1e4": (None, "10000"), "spin 1e5": (None, "100000")}
 
 _CHILD = r"""
 import json, sys, time
@@ -54,10 +56,12 @@ print(json.dumps(out))
 
 
 def _child(policy: str, repeats: int) -> dict:
-    env = dict(os.environ)
-    env.pop("OMP_WAIT_POLICY", None)
-    if policy != "unset":
-        env["OMP_WAIT_POLICY"] = policy
+    env = {k: v for k, v in os.environ.items() if k not in ("OMP_WAIT_POLICY", "GOMP_SPINCOUNT")}
+    wait, spin = POLICIES[policy]
+    if wait is not None:
+        env["OMP_WAIT_POLICY"] = wait
+    if spin is not None:
+        env["GOMP_SPINCOUNT"] = spin
     env["BNSAMPLER_KEEP_OMP_WAIT_POLICY"] = "1"  # measure libgomp's own default when unset
     res = subprocess.run([sys.executable, "-c", _CHILD, str(repeats)], env=env, check=True,
                          capture_output=True, text=True)
@@ -92,9 +96,11 @@ def main(argv=None) -> None:
           f"Machine: {_cpu_name()}, {os.cpu_count()} cores. Command: `python -m eval bench-threads "
           f"--repeats {args.repeats} --busy {' '.join(map(str, args.busy))}`.",
           "Median wall ms per warm call on 2 threads (float32, forces + histogram), each row a fresh "
-          "process; `busy`: competing processes each spinning on one core (started by the benchmark); "
+          "process; `busy`: competing processes each spinning on one core (started by the benchmark); `spin N`: "
+          "OMP_WAIT_POLICY unset and GOMP_SPINCOUNT=N (libgomp's default spin count is 300000 when unset, "
+          "1000 when there are more threads than cores); "
           "`x PASSIVE`: the time over the PASSIVE row's of the same `busy`. `unset` is libgomp's default.", "",
-          "| busy | OMP_WAIT_POLICY | layer | all pairs, 4096 (ms) | x PASSIVE | cells, 65536, 6 d_hex (ms) | x PASSIVE | load before |",
+          "| busy | OMP_WAIT_POLICY / GOMP_SPINCOUNT | layer | all pairs, 4096 (ms) | x PASSIVE | cells, 65536, 6 d_hex (ms) | x PASSIVE | load before |",
           "|---|---|---|---|---|---|---|---|"]
     ref = {b: r for b, pol, r, _ in rows if pol == "PASSIVE"}
     for busy, policy, r, load0 in rows:
