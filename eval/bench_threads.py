@@ -97,8 +97,8 @@ def main(argv=None) -> None:
           f"--repeats {args.repeats} --busy {' '.join(map(str, args.busy))}`.",
           "Median wall ms per warm call on 2 threads (float32, forces + histogram), each row a fresh "
           "process; `busy`: competing processes each spinning on one core (started by the benchmark); `spin N`: "
-          "OMP_WAIT_POLICY unset and GOMP_SPINCOUNT=N (libgomp's default spin count is 300000 when unset, "
-          "1000 when there are more threads than cores); "
+          "OMP_WAIT_POLICY unset and GOMP_SPINCOUNT=N (libgomp's default when both are unset: 300000 spins, "
+          "100 when it sees more OpenMP threads than CPUs; PASSIVE: 0); "
           "`x PASSIVE`: the time over the PASSIVE row's of the same `busy`. `unset` is libgomp's default.", "",
           "| busy | OMP_WAIT_POLICY / GOMP_SPINCOUNT | layer | all pairs, 4096 (ms) | x PASSIVE | cells, 65536, 6 d_hex (ms) | x PASSIVE | load before |",
           "|---|---|---|---|---|---|---|---|"]
