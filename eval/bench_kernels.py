@@ -28,6 +28,8 @@ import numpy as np
 from bnsampler import kernels
 from bnsampler.atomic import write_text
 
+from .machine import cpu_name, describe
+
 
 @nb.njit(parallel=True, cache=True)
 def _numba_plain(px, py, ftab, n_bins, nchunk, eps2):
@@ -279,7 +281,7 @@ def cells(args) -> None:
     load1 = os.getloadavg()[0]
     sizes = " ".join(map(str, args.sizes))
     md = ["# Cell-list kernel: half shell against the full shell, REACH, all pairs (float32)", "",
-          f"Machine: this project's 2-core x86_64 machine ({_cpu_name()}, {os.cpu_count()} cores, numba "
+          f"Machine: this project's 2-core x86_64 machine ({cpu_name()}, {os.cpu_count()} cores, numba "
           f"{nb.__version__}), shared with other jobs (load average {load0:.1f} at the start, {load1:.1f} at the end). "
           f"Command: `python -m eval bench-kernels --cells --sizes {sizes} --r-cut "
           f"{' '.join(map(str, args.r_cut))} --wall-sizes {' '.join(map(str, args.wall_sizes))} --repeats {args.repeats}`.", "",
@@ -305,18 +307,6 @@ def cells(args) -> None:
     md += ["", "Wall times on a loaded machine are distorted (two threads share two cores with other "
            "jobs, and each call waits for its slower thread); the CPU-time ratios are the cleaner ones."]
     write_text(Path(args.out) / "bench_cells.md", "\n".join(md) + "\n")
-
-
-def _cpu_name() -> str:
-    """The CPU's model name from /proc/cpuinfo, with ", AVX-512" where it has it."""
-    import platform
-    try:
-        info = Path("/proc/cpuinfo").read_text()
-    except OSError:
-        return platform.processor() or platform.machine()
-    name = next((ln.split(":", 1)[1].strip() for ln in info.splitlines() if ln.startswith("model name")),
-                platform.machine())
-    return name + (", AVX-512" if " avx512f" in info else "")
 
 
 def _cpu(fn, repeats: int) -> float:
@@ -355,8 +345,6 @@ def main(argv=None) -> None:
         ("Dr.Jit LLVM, float32, ordered pairs", lambda: drjit_llvm(p, f)),
         ("numpy chunked, float64", lambda: numpy_chunked(p, f)),
     ]
-    import os
-    import platform
     rows = []
     for name, fn in impls:
         F, h = fn()
@@ -367,7 +355,7 @@ def main(argv=None) -> None:
         print(f"{name}: {1e3 * sec:.1f} ms (hist diff {hist_diff}, force rel err {f_err:.1e})", flush=True)
     base = rows[0][1]
     md = [f"# All-pairs kernel: forces (Eq. 8) + {args.n}-bin distance histogram, n = {args.n}", "",
-          f"Machine: {platform.processor() or platform.machine()}, {os.cpu_count()} cores, numba "
+          f"Machine: {describe()}, numba "
           f"{nb.__version__} with {nb.get_num_threads()} threads. Command: `python -m eval bench-kernels "
           f"--n {args.n} --repeats {args.repeats}`. Median of {args.repeats} warm calls.", "",
           "| implementation | ms per call | x shipped | histogram count diff | force rel. error |",

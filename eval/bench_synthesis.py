@@ -28,7 +28,6 @@ import json
 import math
 import os
 import re
-import platform
 import resource
 import subprocess
 import sys
@@ -41,6 +40,8 @@ from bnsampler import analysis, spectra
 from bnsampler.atomic import write_text
 from bnsampler.methods.common import DEFAULT_R_CUT, resolve_r_cut
 from bnsampler.synthesis import synthesize
+
+from .machine import describe
 
 PAPER = dict(alpha=0.9, stuck_window=20, dtype="float64", exact_forces=False)
 SWEEP: list[tuple[str, dict]] = [
@@ -92,10 +93,6 @@ def run_config(opts: dict, n: int, seeds: int) -> dict:
             "delta_min": st["delta_min"], "nu_eff_error": abs(st["nu_eff"] - PAPER_NU_EFF)}
 
 
-def machine() -> str:
-    return f"{platform.processor() or platform.machine()}, {os.cpu_count()} cores, {platform.system()}"
-
-
 def sweep(args) -> None:
     out = Path(args.out)
     cells = out / "cells"
@@ -126,7 +123,7 @@ def sweep(args) -> None:
     w.writerows(rows)
     write_text(out / "synthesis_sweep.csv", buf.getvalue())
     md = [f"# Synthesis: accuracy against time (step blue noise, n = {args.n}, {args.seeds} sets per row)", "",
-          f"Machine: {machine()}. Command: `python -m eval bench-synthesis --n {args.n} --seeds {args.seeds}`.",
+          f"Machine: {describe()}. Command: `python -m eval bench-synthesis --n {args.n} --seeds {args.seeds}`.",
           "Seconds are per set; `x paper` is the ratio to the paper-defaults row of the same run.",
           "nu_eff and Omega come from the spectrum averaged over the sets (Table I's method).", "",
           "| configuration | s/set | x paper | iterations | E | nu_eff | abs(nu_eff - 0.58) | Omega | delta_min |",
@@ -237,7 +234,7 @@ def cutoff(args) -> None:
             r["time_ratio"] = r["seconds"] / base["seconds"]
             r["cpu_ratio"] = r["cpu"] / base["cpu"]
     md = [f"# Synthesis: cost against accuracy of the cut-off r_cut (step blue noise, fast profile)", "",
-          f"Machine: this project's 2-core x86_64 machine ({machine()}), shared with other jobs "
+          f"Machine: this project's 2-core x86_64 machine ({describe()}), shared with other jobs "
           "(load averages before/after each row below). Command: "
           f"`python -m eval bench-synthesis --cutoff --sizes {' '.join(map(str, args.sizes))} --seeds {args.seeds}"
           + ("" if args.r_cuts == CUTOFFS else " --r-cuts " + " ".join(lab(x) if x else "all" for x in args.r_cuts))
@@ -338,7 +335,7 @@ def scaling(args) -> None:
     base = {r["n"]: r for r in rows if r["kernel"] == "pairs" and "start" not in r["options"]}
     prof = {k: v for k, v in PROFILES["fast"].items() if k in ("alpha", "stuck_window", "dtype", "r_cut", "start")}
     md = ["# Synthesis scaling (step blue noise, fast profile, each n in a fresh process)", "",
-          f"Machine: this project's 2-core x86_64 machine ({machine()}), shared with other jobs: the load "
+          f"Machine: this project's 2-core x86_64 machine ({describe()}), shared with other jobs: the load "
           "average (1 min) before/after each row is in the table, and timings are inflated by it. "
           "Command: `python -m eval bench-synthesis --scaling --sizes "
           f"{' '.join(map(str, args.sizes))}" + (f" --max-iterations {args.max_iterations} --partial "
@@ -385,7 +382,7 @@ def startup(args) -> None:
             print(f"[bench] {label}: wall {rows[-1][1]:.2f} s, CPU {rows[-1][2]:.2f} s", file=sys.stderr, flush=True)
     load = os.getloadavg()[0]
     md = ["# CLI start-up and the 4096-point step set (fresh processes)", "",
-          f"Machine: this project's 2-core x86_64 machine ({machine()}), shared: load average {load:.1f} at the end. "
+          f"Machine: this project's 2-core x86_64 machine ({describe()}), shared: load average {load:.1f} at the end. "
           f"Command: `python -m eval bench-synthesis --startup --seeds {args.seeds}`. Median of {args.seeds} runs; "
           "CPU = user + system of the child, both threads.", "",
           "| command | wall s | CPU s |", "|---|---|---|"]

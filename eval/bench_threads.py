@@ -77,7 +77,7 @@ def main(argv=None) -> None:
     args = ap.parse_args(argv)
     if args.repeats < 1 or any(b < 0 or b > 8 for b in args.busy):
         raise SystemExit("--repeats must be >= 1 and --busy values in [0, 8]")
-    from .bench_kernels import _cpu_name
+    from .machine import cpu_name
     rows = []
     for busy in args.busy:
         spinners = [subprocess.Popen([sys.executable, "-c", "while True: pass"]) for _ in range(busy)]
@@ -93,7 +93,7 @@ def main(argv=None) -> None:
                 p.kill()
                 p.wait()
     md = ["# Threaded kernels on a shared machine: OpenMP wait policy", "",
-          f"Machine: {_cpu_name()}, {os.cpu_count()} cores. Command: `python -m eval bench-threads "
+          f"Machine: {cpu_name()}, {os.cpu_count()} cores. Command: `python -m eval bench-threads "
           f"--repeats {args.repeats} --busy {' '.join(map(str, args.busy))}`.",
           "Median wall ms per warm call on 2 threads (float32, forces + histogram), each row a fresh "
           "process; `busy`: competing processes each spinning on one core (started by the benchmark); `spin N`: "

@@ -307,7 +307,7 @@ def main(argv=None) -> None:
     from bnsampler import analysis
     from bnsampler.atomic import write_text
     from bnsampler.spectra import StepSpectrum
-    from .bench_kernels import _cpu_name
+    from .machine import cpu_name
     ap = argparse.ArgumentParser(prog="python -m eval farfield", description=__doc__,
                                  formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--n", type=int, default=4096)
@@ -332,7 +332,7 @@ def main(argv=None) -> None:
                      time.process_time() - t0))
         print(rows[-1], flush=True)
     md = ["# Experiment: the far field on a particle mesh (not used by the library)", "",
-          f"Machine: {_cpu_name()}, {__import__('os').cpu_count()} cores. Command: `python -m eval farfield "
+          f"Machine: {cpu_name()}, {__import__('os').cpu_count()} cores. Command: `python -m eval farfield "
           f"--n {a.n} --seed {a.seed} --r-cut {a.r_cut:g} --cells-per-dhex {' '.join(f'{c:g}' for c in a.cells)}`. "
           "One step set per row (same random start), E and f from the all-pairs histogram every iteration; "
           "only the force of the pairs beyond r_cut differs (eval/farfield.py). Omega and nu_eff of the one set's "

@@ -264,7 +264,7 @@ def _load() -> str:
 
 
 def main(argv: list[str] | None = None) -> str:
-    from .bench_kernels import _cpu_name
+    from .machine import cpu_name
     ap = argparse.ArgumentParser(prog="python -m eval tile-size", description=__doc__.split("\n")[0])
     ap.add_argument("--tiles", type=int, nargs="+", default=list(DEFAULT_TILES), help="tile_points values; the first is the baseline")
     ap.add_argument("--spp", type=int, nargs="+", default=list(DEFAULT_SPP))
@@ -282,7 +282,7 @@ def main(argv: list[str] | None = None) -> str:
     out.mkdir(parents=True, exist_ok=True)
     given = [a for a in (argv if argv is not None else sys.argv[2:]) if a != "--no-build"]
     run = {"command": "python -m eval " + " ".join(["tile-size"] + given),  # --no-build reuses its build.json
-           "machine": f"{_cpu_name()}, {os.cpu_count()} cores", "load_before": _load()}
+           "machine": f"{cpu_name()}, {os.cpu_count()} cores", "load_before": _load()}
     t_start = time.perf_counter()
     build_path = out / "build.json"
     if not args.no_build:
