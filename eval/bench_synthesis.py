@@ -365,7 +365,9 @@ def startup(args) -> None:
     """Wall and CPU seconds of the CLI in fresh processes: `bnsampler patterns`, `generate step -n 4096`."""
     import tempfile
     cmds = [("bnsampler patterns", ["patterns"]),
-            ("bnsampler generate step -n 4096", ["generate", "step", "-n", "4096", "-q", "-o", "OUT"])]
+            ("bnsampler generate step -n 4096", ["generate", "step", "-n", "4096", "-q", "-o", "OUT"]),
+            ("bnsampler generate step -n 4096 --all-pairs (the paper's pairs, before the neutral cut-off)",
+             ["generate", "step", "-n", "4096", "--all-pairs", "-q", "-o", "OUT"])]
     rows = []
     with tempfile.TemporaryDirectory() as tmp:
         for label, argv in cmds:
