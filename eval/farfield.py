@@ -70,17 +70,22 @@ def _weights(u):
     return i, w0, w1, w2
 
 
+@nb.njit(inline="always", **_JIT)
+def _stencil(x, y, m):
+    """The 3 x 3 mesh nodes of a point (columns u, rows v, wrapped) and their weights."""
+    iu, a0, a1, a2 = _weights(x * m)
+    iv, b0, b1, b2 = _weights(y * m)
+    return ((iu - 1) % m, iu % m, (iu + 1) % m, a0, a1, a2,
+            (iv - 1) % m, iv % m, (iv + 1) % m, b0, b1, b2)
+
+
 @nb.njit(**_JIT)
 def deposit(px, py, m):
     """Density of the points on an m x m mesh, triangular-shaped-cloud weights (3 x 3 cells)."""
     rho = np.zeros((m, m), dtype=np.float64)
     for k in range(px.shape[0]):
-        iu, a0, a1, a2 = _weights(px[k] * m)
-        iv, b0, b1, b2 = _weights(py[k] * m)
-        ua = (iu - 1) % m
-        ub = iu % m
-        uc = (iu + 1) % m
-        for jv, b in (((iv - 1) % m, b0), (iv % m, b1), ((iv + 1) % m, b2)):
+        ua, ub, uc, a0, a1, a2, v0, v1, v2, b0, b1, b2 = _stencil(px[k], py[k], m)
+        for jv, b in ((v0, b0), (v1, b1), (v2, b2)):
             rho[jv, ua] += a0 * b
             rho[jv, ub] += a1 * b
             rho[jv, uc] += a2 * b
@@ -93,14 +98,10 @@ def gather(px, py, fx, fy):
     m = fx.shape[0]
     out = np.zeros((px.shape[0], 2), dtype=np.float64)
     for k in range(px.shape[0]):
-        iu, a0, a1, a2 = _weights(px[k] * m)
-        iv, b0, b1, b2 = _weights(py[k] * m)
-        ua = (iu - 1) % m
-        ub = iu % m
-        uc = (iu + 1) % m
+        ua, ub, uc, a0, a1, a2, v0, v1, v2, b0, b1, b2 = _stencil(px[k], py[k], m)
         sx = 0.0
         sy = 0.0
-        for jv, b in (((iv - 1) % m, b0), (iv % m, b1), ((iv + 1) % m, b2)):
+        for jv, b in ((v0, b0), (v1, b1), (v2, b2)):
             sx += b * (a0 * fx[jv, ua] + a1 * fx[jv, ub] + a2 * fx[jv, uc])
             sy += b * (a0 * fy[jv, ua] + a1 * fy[jv, ub] + a2 * fy[jv, uc])
         out[k, 0] = sx
