@@ -112,12 +112,15 @@ def test_bad_n_and_init():
 CUT = dict(FAST, r_cut=6.0)
 
 
-def test_auto_r_cut_is_all_pairs_up_to_16384_points():
+def test_auto_r_cut_rule_reaches_the_kernels():
+    """'auto': all pairs below 2048 and from 4097 to 16384 points, the neutral cut-off at
+    2048-4096 (eval/results/synthesis/cutoff_neutral.md), DEFAULT_R_CUT beyond 16384."""
+    from bnsampler.methods.common import NEUTRAL_R_CUT
     from bnsampler.synthesis import DEFAULT_R_CUT
-    res = synthesize(spectra.StepSpectrum(1.0), 300, seed=0, profile="fast", max_iterations=3)
-    assert res.params["r_cut"] is None and res.params["kernel"] == "pairs"
-    res = synthesize(spectra.StepSpectrum(1.0), 20000, seed=0, profile="fast", max_iterations=1)
-    assert res.params["r_cut"] == DEFAULT_R_CUT and res.params["kernel"] == "cells"
+    for n, r_cut, kernel in ((300, None, "pairs"), (4096, NEUTRAL_R_CUT, "cells"), (8192, None, "pairs"),
+                             (20000, DEFAULT_R_CUT, "cells")):
+        res = synthesize(spectra.StepSpectrum(1.0), n, seed=0, profile="fast", max_iterations=1)
+        assert (res.params["r_cut"], res.params["kernel"]) == (r_cut, kernel), n
 
 
 def test_r_cut_beyond_the_half_width_is_all_pairs_bit_for_bit():
