@@ -362,12 +362,18 @@ def scaling(args) -> None:
 
 
 def startup(args) -> None:
-    """Wall and CPU seconds of the CLI in fresh processes: `bnsampler patterns`, `generate step -n 4096`."""
+    """Wall and CPU seconds in fresh processes: the interpreter, numba's import and first kernel
+    call, `bnsampler patterns`, `generate step -n 4096` (with and without the cut-off)."""
     import tempfile
-    cmds = [("bnsampler patterns", ["patterns"]),
-            ("bnsampler generate step -n 4096", ["generate", "step", "-n", "4096", "-q", "-o", "OUT"]),
+    first_call = ("import numpy as np; from bnsampler import kernels; "
+                  "kernels.pair_histogram(np.random.default_rng(0).random((4096, 2)), 800, 0.2)")
+    cmds = [("python (interpreter alone)", ["-c", "pass"]),
+            ("python -c 'import numba'", ["-c", "import numba"]),
+            ("python: first cell-list call (numba import, first load of cached kernels)", ["-c", first_call]),
+            ("bnsampler patterns", ["-m", "bnsampler.cli", "patterns"]),
+            ("bnsampler generate step -n 4096", ["-m", "bnsampler.cli", "generate", "step", "-n", "4096", "-q", "-o", "OUT"]),
             ("bnsampler generate step -n 4096 --all-pairs (the paper's pairs, before the neutral cut-off)",
-             ["generate", "step", "-n", "4096", "--all-pairs", "-q", "-o", "OUT"])]
+             ["-m", "bnsampler.cli", "generate", "step", "-n", "4096", "--all-pairs", "-q", "-o", "OUT"])]
     rows = []
     with tempfile.TemporaryDirectory() as tmp:
         for label, argv in cmds:
@@ -376,7 +382,7 @@ def startup(args) -> None:
             for _ in range(args.seeds):
                 r0 = resource.getrusage(resource.RUSAGE_CHILDREN)
                 t0 = time.perf_counter()
-                subprocess.run([sys.executable, "-m", "bnsampler.cli", *argv], check=True, capture_output=True)
+                subprocess.run([sys.executable, *argv], check=True, capture_output=True)
                 walls.append(time.perf_counter() - t0)
                 r1 = resource.getrusage(resource.RUSAGE_CHILDREN)
                 cpus.append(r1.ru_utime + r1.ru_stime - r0.ru_utime - r0.ru_stime)
