@@ -32,6 +32,7 @@ import math
 import numpy as np
 
 from bnsampler.lazy import nb, module
+from bnsampler.methods.common import taper
 from bnsampler.units import d_hex
 
 fft = module("scipy.fft")
@@ -191,12 +192,9 @@ class FarField:
         self._norm = float(m) * m / (self.n * (self.n - 1.0))
         self._gt_sum = smeared_target(g_t, m, ix[self._sum_cells] * h, iy[self._sum_cells] * h)
         self._inv_r2pi = 1.0 / (2.0 * np.pi * m * m * r_sum)
-        outer = np.sin(0.5 * np.pi * np.clip((0.5 - dist) / OUTER_TAPER, 0.0, 1.0)) ** 2
+        outer = taper(dist, 0.5, OUTER_TAPER)
         self._one_minus_w = {"taper": 1.0 - w[self._taper_cells],
                              "far": (1.0 - w[self._far_cells]) * outer[self._far_cells]}
-        # far-field error of g in bins of one cell width (for E): bin of each far cell
-        self._ebin = np.floor((self._r_far - r_near) * m).astype(np.int64)
-        self._ebin_count = np.bincount(self._ebin).astype(np.float64)
         kx = np.fft.rfftfreq(m, 1.0 / m) / m
         ky = np.fft.fftfreq(m, 1.0 / m) / m
         wx, wy = np.sinc(kx) ** 3, np.sinc(ky) ** 3       # the deposit's transfer function per axis
@@ -208,12 +206,10 @@ class FarField:
         rho = deposit(np.ascontiguousarray(p[:, 0]), np.ascontiguousarray(p[:, 1]), self.m)
         return fft.rfft2(rho, workers=self.workers)
 
-    def rdf_error(self, R: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """``(g_mesh - g_t,mesh)`` on the far cells, and its mean in bins one cell wide (for E)."""
+    def rdf_error(self, R: np.ndarray) -> np.ndarray:
+        """``g_mesh - g_t,mesh`` on the cells of the running integral (from ``r_near - MATCH d_hex``)."""
         A = fft.irfft2(R.real ** 2 + R.imag ** 2, s=(self.m, self.m), workers=self.workers)
-        err = A[self._sum_cells] * self._norm - self._gt_sum
-        binned = np.bincount(self._ebin, weights=err[self._far]) / np.maximum(self._ebin_count, 1.0)
-        return err, binned
+        return A[self._sum_cells] * self._norm - self._gt_sum
 
     def f_far(self, err: np.ndarray, f_match: np.ndarray) -> np.ndarray:
         """f on the far cells: the running integral of the mesh RDF error from ``r_near - MATCH
@@ -223,6 +219,11 @@ class FarField:
         dG = np.bincount(self._inv, weights=err * self._inv_r2pi, minlength=len(self._keys))
         run = (np.cumsum(dG) - 0.5 * dG)[self._inv]  # midpoint: cells of one radius share one value
         return run[self._far] + float(np.mean(f_match - run[self._match]))
+
+    @property
+    def far_radii(self) -> np.ndarray:
+        """Radii of the far cells (where f comes from the mesh)."""
+        return self._r_far
 
     @property
     def match_radii(self) -> np.ndarray:
@@ -259,9 +260,9 @@ def _loop(n, target, variant, r_cut, cells, seed):
     gt = common.target_rdf(target, n, rr)
     Gt = (np.cumsum(gt) - 0.5 * gt) * dr
     k, r_max = common.cutoff_bins(n, nb, r_cut)
-    w_of = lambda x: np.sin(0.5 * np.pi * np.clip((r_max - np.asarray(x)) / d_hex(n), 0.0, 1.0)) ** 2
+    w_of = lambda x: taper(x, r_max, d_hex(n))  # noqa: E731 (common.cutoff_taper at any r)
     wfull = w_of(rr)
-    outer = np.sin(0.5 * np.pi * np.clip((0.5 - rr) / OUTER_TAPER, 0.0, 1.0)) ** 2
+    outer = taper(rr, 0.5, OUTER_TAPER)
     ff = None if cells is None else FarField(n, r_max, w_of, lambda x: np.interp(x, rr, gt), mesh_size(n, cells))
     pts = np.random.default_rng(seed).random((n, 2))
 
@@ -283,9 +284,9 @@ def _loop(n, target, variant, r_cut, cells, seed):
                 R = ff.spectrum(pts)
                 fi = lambda x: np.interp(x, rr, f)
                 if variant == "mesh force, exact f":
-                    f_far = fi(ff._r_far)
+                    f_far = fi(ff.far_radii)
                 else:
-                    f_far = ff.f_far(ff.rdf_error(R)[0], fi(ff.match_radii))
+                    f_far = ff.f_far(ff.rdf_error(R), fi(ff.match_radii))
                 F += ff.forces(R, pts, fi(ff.taper_radii), f_far)
         E, f = state(pts)
         if it > 0:

@@ -33,13 +33,13 @@ def test_mesh_far_force_agrees_with_all_pairs(cells, tol):
     pts = common.start_points(n, np.random.default_rng(1), "jittered")
     rr = bin_centers(n, 0.5)
     k, r_max = common.cutoff_bins(n, n, 4.0)
-    w_of = lambda x: np.sin(0.5 * np.pi * np.clip((r_max - np.asarray(x)) / d_hex(n), 0, 1)) ** 2  # noqa: E731
-    outer = np.sin(0.5 * np.pi * np.clip((0.5 - rr) / OUTER_TAPER, 0, 1)) ** 2
+    w_of = lambda x: common.taper(x, r_max, d_hex(n))  # noqa: E731
+    outer = common.taper(rr, 0.5, OUTER_TAPER)
     f = 1e-4 * (1.0 + rr / 0.5 + 0.3 * np.cos(40 * rr))
     ff = FarField(n, r_max, w_of, lambda x: 1.0 + 0 * x, mesh_size(n, cells))
     fi = lambda x: np.interp(x, rr, f)  # noqa: E731
     R = ff.spectrum(pts)
-    F = ff.forces(R, pts, fi(ff.taper_radii), fi(ff._r_far))
+    F = ff.forces(R, pts, fi(ff.taper_radii), fi(ff.far_radii))
     Fp, _ = kernels.forces_and_histogram(pts, f * (1 - w_of(rr)) * outer, 0.5, method="pairs")
     err = np.sqrt(((F - Fp) ** 2).sum(1).mean() / (Fp ** 2).sum(1).mean())
     assert np.isfinite(F).all() and err < tol, err

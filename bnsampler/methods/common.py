@@ -35,7 +35,7 @@ from ..units import d_hex
 from ..validation import is_int, is_real
 
 __all__ = ["SynthesisError", "MethodError", "SynthesisResult", "Progress", "DEFAULTS", "PROFILES",
-           "DEFAULT_R_CUT", "ALL_PAIRS_UP_TO", "NEUTRAL_R_CUT", "NEUTRAL_FROM", "NEUTRAL_UP_TO", "AUTO_R_CUT", "resolve_r_cut", "bounded_cost_r_cut", "synthesis_bins", "cutoff_bins", "cutoff_taper", "target_rdf", "rdf_target_of",
+           "DEFAULT_R_CUT", "ALL_PAIRS_UP_TO", "NEUTRAL_R_CUT", "NEUTRAL_FROM", "NEUTRAL_UP_TO", "AUTO_R_CUT", "resolve_r_cut", "bounded_cost_r_cut", "synthesis_bins", "cutoff_bins", "cutoff_taper", "taper", "target_rdf", "rdf_target_of",
            "start_points", "separate_coincident", "prepare", "check_options", "check_n", "Clock",
            "describe_target", "d_hex", "is_int", "is_real", "common_checks"]
 
@@ -163,19 +163,27 @@ def cutoff_bins(n: int, n_bins: int, r_cut: float | None) -> tuple[int, float]:
     return k, k * dr
 
 
+def taper(r, r_max: float, width: float) -> np.ndarray:
+    """``sin^2`` ramp at the distances ``r``: 1 up to ``r_max - width``, 0 from ``r_max`` on.
+
+    >>> [round(float(x), 3) for x in taper(np.array([0.0, 0.75, 1.0, 2.0]), 1.0, 0.5)]
+    [1.0, 0.5, 0.0, 0.0]
+    """
+    x = np.clip((r_max - np.asarray(r, dtype=np.float64)) / width, 0.0, 1.0)
+    return np.sin(0.5 * np.pi * x) ** 2
+
+
 def cutoff_taper(n: int, n_bins: int, r_max: float) -> np.ndarray:
     """Weights that fade the force table to 0 over the last d_hex below the cut-off ``r_max``.
 
-    ``sin^2`` ramp from 1 at ``r_max - d_hex`` to 0 at ``r_max``, on the centres of ``n_bins``
-    bins over [0, r_max]: the force of Eq. (8) then ends continuously at the cut-off.
+    `taper` from 1 at ``r_max - d_hex`` to 0 at ``r_max``, on the centres of ``n_bins`` bins over
+    [0, r_max]: the force of Eq. (8) then ends continuously at the cut-off.
 
     >>> w = cutoff_taper(4096, 551, 0.06726)
     >>> float(w[0]), bool(w[-1] < 0.01), bool(np.all(np.diff(w) <= 0))
     (1.0, True, True)
     """
-    r = bin_centers(n_bins, r_max)
-    x = np.clip((r_max - r) / d_hex(n), 0.0, 1.0)
-    return np.sin(0.5 * np.pi * x) ** 2
+    return taper(bin_centers(n_bins, r_max), r_max, d_hex(n))
 
 
 def check_n(n: Any, error: type[Exception] = MethodError) -> int:
