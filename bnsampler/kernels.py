@@ -29,7 +29,7 @@ import types
 from .lazy import nb  # lazy numba: imported on the first kernel call
 import numpy as np
 
-__all__ = ["pair_histogram", "forces_and_histogram", "kernel_method", "cell_grid", "n_chunks", "METHODS"]
+__all__ = ["pair_histogram", "forces_and_histogram", "kernel_method", "cell_grid", "n_chunks", "METHODS", "warm_up"]
 
 _JIT = dict(fastmath=True, error_model="numpy", cache=True)
 
@@ -397,3 +397,15 @@ def forces_and_histogram(points: np.ndarray, f_table: np.ndarray, r_max: float =
         eps = 1e-3 / np.sqrt(max(n, 1))
     F, h = _run_kernel(points, ftab, len(ftab), float(r_max), dtype, dtype.type(eps * eps), True, method)
     return F.astype(np.float64, copy=False), h
+
+
+def warm_up() -> None:
+    """Compile (or load from numba's cache) every kernel variant: all pairs and the cell list,
+    serial and threaded, forces in float32 and float64 and the float64 histogram, so that no
+    timed call pays for it (the benchmarks call this first)."""
+    for n in (64, 2 * SERIAL_BELOW):
+        p = np.random.default_rng(0).random((n, 2))
+        for r_max in (0.5, 0.2):  # all pairs; the cell list (a grid of 10 cells per side)
+            pair_histogram(p, 16, r_max)
+            for dtype in (np.float32, np.float64):
+                forces_and_histogram(p, np.zeros(16), r_max, dtype=dtype)

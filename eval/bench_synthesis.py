@@ -36,7 +36,7 @@ from pathlib import Path
 
 import numpy as np
 
-from bnsampler import analysis, spectra
+from bnsampler import analysis, kernels, spectra
 from bnsampler.atomic import write_text
 from bnsampler.methods.common import DEFAULT_R_CUT, resolve_r_cut
 from bnsampler.synthesis import synthesize
@@ -195,7 +195,7 @@ def cutoff(args) -> None:
     rows = []
     lab = lambda rc: "all pairs" if rc is None else f"{rc:g}"  # noqa: E731
     if not args.table_only:
-        _warm_up()
+        kernels.warm_up()
     for n in args.sizes:
         seeds = args.seeds
         for rc in args.r_cuts:
@@ -286,15 +286,6 @@ def _scaling_child(n: int, opts: dict) -> None:
                       "per_iteration_ms": 1e3 * res.seconds / max(res.iterations, 1), "peak_rss_mib": rss}))
 
 
-def _warm_up() -> None:
-    """Compile (or load from numba's cache) the serial and threaded kernels of both kinds, float32
-    and float64, so that no measured run pays for compilation."""
-    for n in (64, 4096):
-        for r_cut in (None, 6.0):
-            for dtype in ("float32", "float64"):
-                synthesize(spectra.StepSpectrum(1.0), n, seed=0, r_cut=r_cut, dtype=dtype, max_iterations=2)
-
-
 def scaling(args) -> None:
     """Time, iterations and memory against n, each run in a fresh process (fast profile)."""
     from bnsampler.synthesis import PROFILES
@@ -305,7 +296,7 @@ def scaling(args) -> None:
              if n <= args.all_pairs_up_to and resolve_r_cut(n, "auto") is not None]  # "auto" cuts
     runs += [(n, {"start": "jittered"}) for n in args.sizes if n in args.jittered]       # issue 12 item 4
     if not args.table_only:
-        _warm_up()
+        kernels.warm_up()
     rows = []
     for n, extra in runs:
         opts = dict(extra)

@@ -71,30 +71,18 @@ def _since(t0) -> dict:
     return {"cpu_s": round(c - t0[0], 2), "wall_s": round(w - t0[1], 2)}
 
 
-def _warm_kernels() -> None:
-    """Compile (or load from numba's cache) every kernel variant a build calls, so that no
-    stage's time includes compilation: all pairs and the cell list, float32 and float64, on
-    enough points for the threaded kernels."""
-    from bnsampler import kernels
-    p = np.random.default_rng(0).random((4096, 2))
-    for r_max in (0.5, 0.05):
-        kernels.pair_histogram(p, 64, r_max)
-        for dtype in (np.float32, np.float64):
-            kernels.forces_and_histogram(p, np.zeros(64), r_max, dtype=dtype)
-
-
 def _build_one(n: int, spp: int) -> dict:
     """Stage times of one table build in this process (run by `build_cost` in a child)."""
     import resource
 
-    from bnsampler import tiles
+    from bnsampler import kernels, tiles
     from bnsampler.mitsuba import mapping, tables
     k = mapping.tile_side(spp, n)
     n = spp * k * k
     from bnsampler.methods.common import resolve_r_cut
     out = {"n": n, "spp": spp, "k": k, "r_cut": resolve_r_cut(n, "auto")}  # what the fast profile used
     t = _clock()
-    _warm_kernels()
+    kernels.warm_up()
     out["warm_up"] = _since(t)
     t = _clock()
     pts, meta = tiles.build_tile(PATTERN, n, 0)
