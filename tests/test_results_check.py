@@ -117,16 +117,6 @@ KNOWN_STALE = {
                "per 4096-point block in nrooks/routes.md)",
     "synthesis/multilevel": "the baseline row is the cut-off route without the far field; a rerun "
                             "synthesizes 65536- and 262144-point sets per schedule (tens of CPU minutes)",
-    "tiles/tiles.": "the 4096 vs 65536 study (and tiles/build.json, tiles/run.json) ran with 4096-point "
-                    "shipped tables, padded dimensions and the route without the far field; "
-                    "tiles/size_65536 holds its rerun at the 16384-point default",
-    "tiles/build.json": "the build cost of the 4096 vs 65536 study: 4096-point shipped tables, the "
-                        "route without the far field",
-    "tiles/run.json": "the run record of the 4096 vs 65536 study (tiles/tiles.md)",
-    "tiles/all_pairs_16384/": "4096 vs 16384 with 4096-point shipped tables, padded dimensions and all "
-                              "pairs at 16384 points; tiles/default_16384 is its successor",
-    "tiles/default_16384/": "4096 vs 16384 whose 16384-point tiles were synthesized with all pairs, "
-                            "before the far-field route; a rerun renders about 4000 s of cells",
     "tiles/size_65536": "16384 vs 65536: the 16384-point tiles of seeds 1 and 2 came from the far field "
                         "to 12 nu_hex, while the default at 16384 points is all pairs; a rerun builds "
                         "their tables again (about 9 minutes each)",
