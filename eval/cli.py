@@ -60,6 +60,7 @@ COMMANDS: dict[str, Command] = {
     "bench-balancing": Command("bench.bench_balancing", _B, "the image-plane balancing's cost against the tile size"),
     "farfield": Command("experiments.farfield", _X, "the pairs beyond the cut-off on a particle mesh (not adopted)"),
     "multilevel": Command("experiments.multilevel", _X, "large step sets by upsample-and-refine levels against the cut-off"),
+    "finish": Command("experiments.finish", _X, "the synthesis finished by all pairs or the far field to 12 nu_hex"),
     "make-tiles": Command("samplers.make_tiles", _M, "rebuild the tiles and tables shipped with the package"),
     "margins": Command("maintenance.margins", _M,
                        "margins of the statistical tests over seeds and numba CPU targets"),

@@ -35,7 +35,7 @@ from ..units import d_hex
 from ..validation import is_int, is_real
 
 __all__ = ["SynthesisError", "MethodError", "SynthesisResult", "Progress", "DEFAULTS", "PROFILES",
-           "DEFAULT_R_CUT", "ALL_PAIRS_UP_TO", "FAR_FROM", "FAR_R_CUT", "FAR_FIELDS", "FAR_K_FULL", "FAR_K_BOUNDED", "AUTO_IN_WORDS", "resolve_far_field", "resolve_far_k", "NEUTRAL_R_CUT", "NEUTRAL_FROM", "NEUTRAL_UP_TO", "AUTO_R_CUT", "resolve_r_cut", "bounded_cost_r_cut", "synthesis_bins", "cutoff_bins", "cutoff_taper", "taper", "target_rdf", "rdf_target_of",
+           "DEFAULT_R_CUT", "ALL_PAIRS_UP_TO", "FAR_FROM", "FAR_R_CUT", "FAR_FIELDS", "FINISHES", "FAR_K_FULL", "FAR_K_BOUNDED", "AUTO_IN_WORDS", "resolve_far_field", "resolve_far_k", "NEUTRAL_R_CUT", "NEUTRAL_FROM", "NEUTRAL_UP_TO", "AUTO_R_CUT", "resolve_r_cut", "bounded_cost_r_cut", "synthesis_bins", "cutoff_bins", "cutoff_taper", "taper", "target_rdf", "rdf_target_of",
            "start_points", "separate_coincident", "prepare", "check_options", "check_n", "Clock",
            "describe_target", "d_hex", "is_int", "is_real", "common_checks"]
 
@@ -89,6 +89,8 @@ DEFAULTS: dict[str, Any] = dict(
     far_k="auto",         # far field: modes 0 < |k| <= far_k nu_hex; "auto": `resolve_far_k`
     far_weight=1.0,       # far field: its force's rms relative to the near force's
     far_refresh=0.05,     # far field: recomputed once the points may have moved far_refresh / k_max
+    finish=None,          # None; "pairs" or "far": below T = finish_from the run goes on by that route (`FINISHES`)
+    finish_from=0.01,     # finish: the temperature at which the finishing route takes over
 )
 
 # The cut-off of the fast profile ("auto"), in units of d_hex, chosen from the accuracy/time
@@ -125,6 +127,12 @@ AUTO_R_CUT = (f"{NEUTRAL_R_CUT:g} d_hex for {NEUTRAL_FROM}-{NEUTRAL_UP_TO} point
               f"{FAR_R_CUT:g} d_hex plus the far field in frequency space for a target with a spectrum; "
               f"else {DEFAULT_R_CUT:g} d_hex beyond {ALL_PAIRS_UP_TO}; all pairs otherwise")  # "auto" in words
 FAR_FIELDS = ("auto", "nufft", None)
+# The finishing routes (``finish``): the cold end of the schedule (T below ``finish_from``) fixes
+# the fine structure of the spectrum, which only a route that sees every pair distance (all
+# pairs, or the far field out to FAR_K_FULL nu_hex) controls; the warm part runs on the cheaper
+# route (eval/results/synthesis/finish.md).
+FINISHES = {None: None, "pairs": {"r_cut": None, "far_field": None},
+            "far": {"far_field": "nufft", "far_k": FAR_K_FULL}}
 
 # "fast": the operating point the shipped tiles, the patterns and `bnsampler generate` use, chosen
 # from the accuracy/time sweeps (eval/results/synthesis/synthesis_sweep.md, synthesis_cutoff.md):

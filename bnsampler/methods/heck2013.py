@@ -71,6 +71,9 @@ def _checks(p: dict) -> list:
         ("far_k", rr(p["far_k"], 0.0, 16.0, lo_open=True), "'auto' or in (0, 16] (units of nu_hex)"),
         ("far_weight", rr(p["far_weight"], 0.0, 100.0, lo_open=True), "in (0, 100]"),
         ("far_refresh", rr(p["far_refresh"], 0.0, 10.0), "in [0, 10] (0: every iteration)"),
+        ("finish", p["finish"] in common.FINISHES, f"one of {list(common.FINISHES)}"),
+        ("finish_from", p["finish"] is None or rr(p["finish_from"], p["t_min"], p["t_start"], lo_open=True,
+                                                  hi_open=True), "in (t_min, t_start)"),
     ]
 
 
@@ -125,6 +128,11 @@ def heck2013(target, n: int, *, seed: int = 0, init: np.ndarray | None = None,
     n = common.check_n(n, SynthesisError)
     power = farfield.far_power_target(target)
     p = options(n, opts, profile, has_spectrum=power is not None)
+    if p["finish"] is not None:
+        if p["finish"] == "far":  # the far field goes beside the cut-off: refused up front if it cannot
+            common.resolve_far_field(n, "nufft", p["r_cut"], power is not None)
+        return _finished(target, n, p, opts, seed=seed, init=init, callback=callback,
+                         allow_unrealizable=allow_unrealizable, constrain=constrain, profile=profile)
     nb_all, dtype = p["n_bins"], np.dtype(p["dtype"])
     n_bins, r_max = common.cutoff_bins(n, nb_all, p["r_cut"])
     n, rng, r, g_t, pts = common.prepare(target, n, seed=seed, init=init,
@@ -212,3 +220,44 @@ class _Far:
             self.E_far, self.gradient = self.ff.energy_and_gradient(pts)
             self.moved = 0.0
         return math.sqrt(E_near * math.sqrt(self.E_far))
+
+
+def _finished(target, n: int, p: dict, opts: dict, *, seed, init, callback, allow_unrealizable, constrain,
+              profile) -> SynthesisResult:
+    """The run with a finishing route: down to ``finish_from`` by the options' route, then from
+    there to ``t_min`` by `common.FINISHES` [finish], from the first stage's best set.
+
+    A time budget and an iteration cap bound both stages together; the result is the second
+    stage's (its E, by the finishing route's definition), with both stages' histories.
+    """
+    kw = dict(seed=seed, callback=callback, allow_unrealizable=allow_unrealizable, constrain=constrain,
+              profile=profile)
+    first = heck2013(target, n, init=init, **{**opts, "finish": None, "t_min": p["finish_from"]}, **kw)
+    rest = {}
+    if p["max_iterations"] is not None:
+        rest["max_iterations"] = p["max_iterations"] - first.iterations
+    if p["time_budget"] is not None:
+        rest["time_budget"] = p["time_budget"] - first.seconds
+    if min(rest.values(), default=1) <= 0:  # the budget ended in the first stage
+        first.params.update(finish=p["finish"], finish_from=p["finish_from"], stages=[_stage(first)])
+        return first
+    if callback is not None:
+        kw["callback"] = lambda pr: callback(Progress(pr.iteration + first.iterations, pr.temperature,
+                                                      pr.energy, pr.best_energy))
+    route = common.FINISHES[p["finish"]]
+    second = heck2013(target, n, init=first.points,
+                      **{**opts, "finish": None, "t_start": p["finish_from"], **route, **rest}, **kw)
+    params = dict(second.params)
+    params.update(finish=p["finish"], finish_from=p["finish_from"], t_start=p["t_start"],
+                  route=f"{first.params['route']}, then {second.params['route']}",
+                  stages=[_stage(first), _stage(second)])
+    return SynthesisResult(points=second.points, energy=second.energy, iterations=first.iterations + second.iterations,
+                           seconds=first.seconds + second.seconds,
+                           history=np.concatenate([first.history, second.history]), params=params,
+                           target=second.target)
+
+
+def _stage(res: SynthesisResult) -> dict:
+    """One stage of a finished run, as its ``params["stages"]`` lists it."""
+    return ({k: res.params.get(k) for k in ("route", "r_cut", "far_k", "far_evaluations")}
+            | {"iterations": res.iterations, "seconds": round(res.seconds, 3)})

@@ -5,7 +5,9 @@ profile) and reports wall and CPU seconds, peak RSS, the route and, of the set i
 periodogram power below nu0 / 2 (finufft, any n) and, up to ``--quality-up-to`` points, nu_eff and
 Omega of its radial spectrum (`bnsampler.analysis`, all pairs: O(n^2)). Configurations: the
 default route, and the cell list alone at the same r_cut (``far_field=None``), the baseline of the
-same run. Each finished run is a file under ``OUT/cells``, so an interrupted run resumes.
+same run. Each finished run is a file under ``OUT/cells``, so an interrupted run resumes; a cell
+records the digest of the synthesis route at its n (`route_digest`) and runs again once the code's
+route differs.
 """
 from __future__ import annotations
 
@@ -24,7 +26,7 @@ from bnsampler import analysis, spectra
 from bnsampler.atomic import write_text
 from bnsampler.methods.common import ALL_PAIRS_UP_TO, FAR_R_CUT
 from bnsampler.synthesis import synthesize
-from bnsampler.units import nu_max
+from bnsampler.units import nu_hex, nu_max
 
 from ..harness import fingerprint as fp
 from ..harness.machine import describe
@@ -41,6 +43,33 @@ def low_power(points: np.ndarray, nu0: float) -> float:
     return float(P[(kk > 0) & (kk < 0.5 * nu0)].mean())
 
 
+#: the bands (units of nu_hex) over which `omega_bands` splits Omega's integral
+OMEGA_BANDS = (0.0, 3.0, 6.0, 11.2)
+
+
+def omega_bands(nu: np.ndarray, P: np.ndarray, n: int) -> list[float]:
+    """The shares of Omega's integral ``int (P - 1)^2 nu dnu`` over its ring ``[nu0, nu0 + 10 nu_hex]``
+    that fall in the bands of `OMEGA_BANDS` (units of nu_hex; they sum to 1).
+
+    >>> nu = np.linspace(0.0, 2000.0, 20001)
+    >>> P = np.where(nu < 150.0, 0.0, 1.0 + 0.01 * (nu > 300.0))  # nu_hex = 32: deviations from 9.4 nu_hex on
+    >>> [round(x, 2) for x in omega_bands(nu, P, 4096)]
+    [0.0, 0.0, 1.0]
+    """
+    vh = nu_hex(n)
+    hit = np.flatnonzero(np.maximum.accumulate(P) >= 0.98)
+    nu0 = float(nu[hit[0]]) if hit.size else 0.0
+    w = (P - 1.0) ** 2 * nu * ((nu >= nu0) & (nu <= nu0 + 10.0 * vh))
+    parts = [float(w[(nu >= a * vh) & (nu < b * vh)].sum()) for a, b in zip(OMEGA_BANDS[:-1], OMEGA_BANDS[1:])]
+    total = sum(parts)
+    return [x / total if total > 0 else 0.0 for x in parts]
+
+
+def route_digest(n: int) -> str:
+    """The fingerprint of the fast profile's route at ``n`` points (`eval.harness.fingerprint`)."""
+    return fp.current("synthesis", sizes=(n,))[f"synthesis@{n}"]
+
+
 def child(n: int, opts: dict, seed: int, quality_up_to: int) -> None:
     """One synthesis in this process; prints one JSON line."""
     t0, c0 = time.perf_counter(), time.process_time()
@@ -50,10 +79,11 @@ def child(n: int, opts: dict, seed: int, quality_up_to: int) -> None:
     rec = {"n": n, "options": opts, "seed": seed, "seconds": wall, "cpu": cpu, "iterations": res.iterations,
            "route": res.params["route"], "r_cut": res.params["r_cut"], "far_k": res.params.get("far_k"),
            "far_evaluations": res.params.get("far_evaluations"), "peak_rss_mib": rss,
-           "low_power": low_power(res.points, nu_max(n))}
+           "low_power": low_power(res.points, nu_max(n)), "route_digest": route_digest(n)}
     if n <= quality_up_to:
         nu, P = analysis.radial_spectrum(res.points)
-        rec.update(nu_eff=analysis.nu_eff(nu, P, n), omega=analysis.omega(nu, P, n))
+        rec.update(nu_eff=analysis.nu_eff(nu, P, n), omega=analysis.omega(nu, P, n),
+                   omega_bands=omega_bands(nu, P, n))
     print(json.dumps(rec))
 
 
@@ -93,6 +123,8 @@ def run(args) -> None:
                     rec = json.loads(cell.read_text())
                 except (FileNotFoundError, json.JSONDecodeError):
                     rec = None
+                if rec is not None and rec.get("route_digest") != route_digest(n):
+                    rec = None  # made with another route: runs again
                 if rec is None and args.table_only:
                     continue
                 if rec is None:

@@ -140,7 +140,9 @@ def _route(n: int) -> dict:
     far = None
     if hasattr(common, "resolve_far_field"):  # a target with a spectrum (step, single-peak)
         far = common.resolve_far_field(n, fast.get("far_field"), r_cut, True)
-    options = {k: v for k, v in _on(fast).items() if k != "r_cut" and (far or not k.startswith("far_"))}
+    on = _on(fast)
+    options = {k: v for k, v in on.items() if k != "r_cut" and (far or not k.startswith("far_"))
+               and (on.get("finish") or not k.startswith("finish"))}
     return {"r_cut": r_cut, "far_field": far, "options": options}
 
 
