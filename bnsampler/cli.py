@@ -56,7 +56,7 @@ def cmd_generate(args) -> int:
     pat = patterns.get_pattern(args.pattern)
     params = {k: _parse_value(v) for k, v in (kv.split("=", 1) for kv in args.param)}
     for key in ("profile", "nu0", "p0", "sigma", "preset", "spectrum", "alpha", "stuck_window", "n_bins",
-                "smoothing", "max_iterations", "dtype", "r_cut", "start"):
+                "smoothing", "max_iterations", "dtype", "r_cut", "start", "finish", "finish_from"):
         val = getattr(args, key, None)
         if val is not None:
             params[key] = val
@@ -140,6 +140,11 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--all-pairs", action="store_true", dest="all_pairs",
                    help="no cut-off: every pair on [0, 0.5] (the paper; cost n^2 per iteration)")
     s.add_argument("--start", choices=["random", "jittered"], help="start set (default random)")
+    s.add_argument("--finish", choices=["pairs", "far"],
+                   help="below --finish-from go on by all pairs (pairs) or by the far field out to 12 nu_hex "
+                        "on the cut-off (far): the spectrum's fine structure, at a multiple of the time")
+    s.add_argument("--finish-from", type=float, dest="finish_from",
+                   help="temperature at which --finish takes over (default 0.01)")
     sg.add_argument("-q", "--quiet", action="store_true")
     sg.set_defaults(func=cmd_generate)
 

@@ -26,6 +26,8 @@ _SYNTH_PARAMS = {
     "r_cut": (PROFILE["r_cut"], f"forces and RDF on [0, r_cut d_hex] (None: all pairs; auto: {AUTO_R_CUT})"),
     "start": (PROFILE["start"], "start set: random or jittered"),
     "exact_forces": (PROFILE["exact_forces"], "recompute the histogram before the forces (2x cost)"),
+    "finish": (PROFILE["finish"], "below finish_from go on by all pairs (pairs) or the far field to 12 nu_hex (far)"),
+    "finish_from": (PROFILE["finish_from"], "temperature at which finish takes over"),
 }
 _SYNTH_KEYS = tuple(_SYNTH_PARAMS)
 
