@@ -32,8 +32,7 @@ _FAR3 = dict(far_field="nufft", far_k=3.0)
 #: n -> [(label, synthesis options)]; "default" is the route ``r_cut="auto"`` takes at that n
 CONFIGS = {
     16384: [("default", {}),
-            ("cells 6 + far 3, finished by all pairs", dict(_FAR3, r_cut=6.0, finish="pairs")),
-            ("cells 12 + far 3, finished by all pairs", dict(_FAR3, r_cut=12.0, finish="pairs"))],
+            ("cells 6 + far 3, finished by all pairs", dict(_FAR3, r_cut=6.0, finish="pairs"))],
     65536: [("default", {}),
             ("cells 6 + far 3, finished by far 12", dict(_FAR3, r_cut=6.0, finish="far")),
             ("cells 12 + far 3, finished by far 12", dict(_FAR3, r_cut=12.0, finish="far"))],

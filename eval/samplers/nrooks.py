@@ -40,6 +40,7 @@ from bnsampler import atomic
 from bnsampler import stratify as S
 from ..harness.imageio import save_figure
 from ..harness import commandline
+from ..harness import fingerprint as fp
 
 ROOT = Path(__file__).resolve().parents[2]
 DEFAULT_OUT = ROOT / "eval" / "results" / "nrooks"
@@ -48,6 +49,8 @@ STOCK = ("independent", "stratified", "multijitter", "ldsampler")
 EDGE_SPP = (16, 32, 64, 128)
 ZP_SPP = (1, 2, 4)
 KNOB_SPP = (16, 64)
+BLOCK_SPP = (4, 16, 32, 64, 128)
+BLOCK_BASES = ("step", "single-peak")
 
 
 # ---------------------------------------------------------------------------------------------
@@ -65,12 +68,13 @@ def _knob_ok(pat: str, spp: int) -> bool:
     return not isinstance(strata, int) or strata == 0 or (strata < spp and spp % strata == 0)
 
 
-def section_blocks(out: Path, spp_list=(4, 16, 32, 64, 128), bases=("step", "single-peak")) -> list[dict]:
+def section_blocks(out: Path, spp_list=BLOCK_SPP, bases=BLOCK_BASES, *, knob: bool = True) -> list[dict]:
+    """The film blocks' statistics; ``knob``: step's ``-strata<m>`` patterns at `KNOB_SPP` too."""
     from bnsampler.mitsuba.tables import balanced_table
     rows = []
     for base in bases:
         for spp in spp_list:
-            pats = knob_patterns(base) if (base == "step" and spp in KNOB_SPP) else \
+            pats = knob_patterns(base) if (knob and base == "step" and spp in KNOB_SPP) else \
                 [base, base + S.NROOKS_SUFFIX, base + S.MJ_SUFFIX]
             for pat in (p for p in pats if _knob_ok(p, spp)):
                 t0 = time.perf_counter()
@@ -92,7 +96,7 @@ def section_blocks(out: Path, spp_list=(4, 16, 32, 64, 128), bases=("step", "sin
     for r in rows:
         lines.append(f"| {r['name']} | {r['spp']} | {r['k']} | {'MJ' if r['mj'] else r['strata']} | {r['nu_eff']:.3f} | "
                      f"{r['omega']:.3f} | {r['delta_min']:.3f} | {r['defect']:.3f} | {r['seconds']:.1f} |")
-    atomic.write_text(out / "blocks.md", "\n".join(lines) + "\n")
+    atomic.write_text(out / "blocks.md", fp.stamp_markdown("\n".join(lines)))
     atomic.write_text(out / "blocks.json", json.dumps(rows, indent=1))
     return rows
 
@@ -140,7 +144,7 @@ def section_routes(out: Path) -> list[dict]:
     for r in rows:
         lines.append(f"| {r['spp']} | {r['route']} | {r['nu_eff']:.3f} | {r['omega']:.3f} | {r['delta_min']:.3f} | "
                      f"{r['defect']:.3f} | {r['seconds']:.1f} |")
-    atomic.write_text(out / "routes.md", "\n".join(lines) + "\n")
+    atomic.write_text(out / "routes.md", fp.stamp_markdown("\n".join(lines)))
     return rows
 
 
@@ -200,7 +204,8 @@ def section_placement(out: Path, *, spp: int = 16, seeds: int = 4) -> list[dict]
     for r in rows:
         lines.append(f"| {r['pattern']} | {r['placement']} | {r['nu_eff']:.3f} | {r['omega']:.3f} | {r['on_edges']:.3f} | "
                      f"{r['edges'][0]:.2f} ± {r['edges'][1]:.2f} | {r['sphere-image'][0]:.2f} ± {r['sphere-image'][1]:.2f} |")
-    atomic.write_text(out / "placement.md", "\n".join(lines) + "\n")
+    # rendered from tile files of step-nrooks and step-mj, not from the sampler's default pattern
+    atomic.write_text(out / "placement.md", fp.stamp_markdown("\n".join(lines), deliberate={"pattern": "step-nrooks/step-mj"}))
     return rows
 
 
@@ -224,8 +229,9 @@ def section_render(out: Path, *, seeds: int, spp_list=EDGE_SPP, zp_spp=ZP_SPP, k
     d = out / "samplers"
     common = ["--seeds", str(seeds), "--out", str(d), "--quiet", "--samplers", *STOCK]
     head = ["step", "step" + S.NROOKS_SUFFIX, "step" + S.MJ_SUFFIX]
-    runs = [("main", ["--scenes", "edges", "sphere-image", "--spp", *map(str, spp_list), "--patterns", *head]),
-            ("zoneplate", ["--scenes", "zoneplate", "--spp", *map(str, zp_spp), "--patterns", *head])]
+    runs = [("main", ["--scenes", "edges", "sphere-image", "--spp", *map(str, spp_list), "--patterns", *head])]
+    if zp_spp:
+        runs.append(("zoneplate", ["--scenes", "zoneplate", "--spp", *map(str, zp_spp), "--patterns", *head]))
     if knob:
         for spp in KNOB_SPP:
             ok = [p for p in knob_patterns() if p not in head and _knob_ok(p, spp)]
@@ -297,7 +303,7 @@ def summarize(out: Path, rows: list[dict], blocks: list[dict]) -> str:
         for r in sorted(zp, key=lambda r: (r["requested_spp"], r["pattern"])):
             lines.append(f"| {r['requested_spp']} | {r['pattern']} | {r['psnr_mean']:.2f} ± {r['psnr_std']:.2f} | "
                          f"{r['structure_db']:.1f} | {r['lf_energy']:.2e} |")
-    text = "\n".join(lines) + "\n"
+    text = fp.stamp_markdown("\n".join(lines))
     atomic.write_text(out / "summary.md", text)
     return text
 
@@ -351,7 +357,14 @@ def build_parser() -> argparse.ArgumentParser:
                     help='which parts to run (placement is not in the default set) (default: %(default)s)')
     ap.add_argument("--seeds", type=int, default=4, help="renders per cell (default 4)")
     ap.add_argument("--spp", type=int, nargs="+", default=list(EDGE_SPP), help="spp of edges/sphere (default 16 32 64 128)")
-    ap.add_argument("--no-knob", action="store_true", help="render only m = 1 and m = spp")
+    ap.add_argument("--zoneplate-spp", type=int, nargs="*", default=list(ZP_SPP),
+                    help="spp of the zone plate (none given: leave it out) (default: %(default)s)")
+    ap.add_argument("--block-spp", type=int, nargs="+", default=list(BLOCK_SPP),
+                    help="spp of the blocks section (default: %(default)s)")
+    ap.add_argument("--bases", nargs="+", default=list(BLOCK_BASES),
+                    help="base patterns of the blocks section (default: %(default)s)")
+    ap.add_argument("--no-knob", action="store_true",
+                    help="render and measure only m = 1 and m = spp (and MJ), not the -strata<m> patterns")
     ap.add_argument("--out", type=Path, default=DEFAULT_OUT,
                     help='output directory (default: eval/results/nrooks)')
     return ap
@@ -362,16 +375,18 @@ def main(argv: list[str] | None = None) -> int:
     a = ap.parse_args(argv)
     if a.seeds < 2:
         ap.error("--seeds must be >= 2 (a standard deviation is reported)")
-    if any(s < 1 or s > 1024 for s in a.spp):
-        ap.error("--spp values must be in [1, 1024]")
+    for opt, values in (("--spp", a.spp), ("--zoneplate-spp", a.zoneplate_spp), ("--block-spp", a.block_spp)):
+        if any(s < 1 or s > 1024 for s in values):
+            ap.error(f"{opt} values must be in [1, 1024]")
     a.out.mkdir(parents=True, exist_ok=True)
     blocks = None
     if "routes" in a.sections:
         section_routes(a.out)
     if "blocks" in a.sections:
-        blocks = section_blocks(a.out)
+        blocks = section_blocks(a.out, tuple(a.block_spp), tuple(a.bases), knob=not a.no_knob)
     if "render" in a.sections:
-        section_render(a.out, seeds=a.seeds, spp_list=tuple(a.spp), knob=not a.no_knob)
+        section_render(a.out, seeds=a.seeds, spp_list=tuple(a.spp), zp_spp=tuple(a.zoneplate_spp),
+                       knob=not a.no_knob)
     if "placement" in a.sections:
         section_placement(a.out, seeds=a.seeds)
     if "pareto" in a.sections:
