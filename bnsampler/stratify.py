@@ -18,8 +18,8 @@ what wins on axis-aligned hard edges (Mitsuba's ``multijitter``/``ldsampler``). 
 
 ``m`` is the constraint-strength knob: ``m = 1`` leaves the block as it is, ``m = spp`` is
 N-rooks; `project_multijitter` goes one step further (multi-jittered). ``placement`` says how a
-sample enters its stratum: ``"clamp"`` (the sampler's tables) or ``"reflect"`` (measured better,
-eval/results/nrooks/placement.md, not yet used by the tables). The measured trade-off (nu_eff,
+sample enters its stratum: ``"clamp"`` (the sampler's tables) or ``"reflect"`` (compared at the sampler's
+tile in eval/results/tiles/placement_16384/placement.md; the tables clamp). The measured trade-off (nu_eff,
 Omega, rendered PSNR) is in eval/results/nrooks/.
 """
 from __future__ import annotations

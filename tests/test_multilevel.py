@@ -25,7 +25,7 @@ def test_multilevel_command_small(tmp_path):
     assert rc == 0
     run = json.loads((tmp_path / "multilevel.json").read_text())
     routes = [r["route"] for r in run["rows"]]
-    assert routes == ["cut-off", "multilevel T=0.1:5"]
+    assert routes == ["default", "multilevel T=0.1:5"]
     ml = run["rows"][1]
     assert ml["iterations"][1:] == [5] and ml["n"] == 1024 and 0 <= ml["omega"] and ml["cpu_s"] >= 0
     assert "multilevel T=0.1:5" in (tmp_path / "multilevel.md").read_text()

@@ -112,17 +112,8 @@ def test_command_exit_status(tmp_path, capsys):
 #: outside this dict that is stale, unfingerprinted or uncovered fails the test, and so does an
 #: entry that no longer matches a reported file.
 KNOWN_STALE = {
-    "nrooks/": "rendered with 4096-point tiles and padded dimensions; the rerun builds about 20 "
-               "stratified tables at the 16384-point tile, each a 200-iteration repair (152-167 s "
-               "per 4096-point block in nrooks/routes.md)",
     "synthesis/multilevel": "the baseline row is the cut-off route without the far field; a rerun "
                             "synthesizes 65536- and 262144-point sets per schedule (tens of CPU minutes)",
-    "tiles/size_65536": "16384 vs 65536: the 16384-point tiles of seeds 1 and 2 came from the far field "
-                        "to 12 nu_hex, while the default at 16384 points is all pairs; a rerun builds "
-                        "their tables again (about 9 minutes each)",
-    "synthesis/synthesis_scaling.": "its 16384-point rows ran the far field to 12 nu_hex, which the default "
-                                    "leaves to n > ALL_PAIRS_UP_TO; the rows above 18432 points are the "
-                                    "default's; a rerun takes about 40 CPU minutes",
 }
 
 

@@ -8,7 +8,7 @@ shipped, the balancing, the repair), so `balanced_table` looks in order in
 1. this process's memory;
 2. the shipped tables (``bnsampler/data/balanced``: ``SHIPPED_PATTERNS`` (step, single-peak and
    step-mj), tile seed 0, the default tile size, ``SHIPPED_SPP`` sample counts; rebuilt by
-   ``python -m eval make-tiles --balanced``; the 4096-point tables of the earlier default are
+   ``python -m eval make-tiles --balanced``; the tables of 4096-point tiles are
    shipped too);
 3. the cache directory (`bnsampler.tiles.cache_dir`);
 

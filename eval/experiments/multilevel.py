@@ -3,19 +3,20 @@
 ``python -m eval multilevel [--sizes 65536 262144] [--base 4096] [--seeds 0]
 [--schedules 0.1:80 0.05:80 0.02:40] [--out eval/results/synthesis]``
 
-The fast profile's 6 d_hex cut-off leaves the large-scale density of a set beyond
-``ALL_PAIRS_UP_TO`` points uncontrolled (its Omega is several times the all-pairs one). This
-tries one route that keeps the cost per iteration linear: synthesize the step set at ``base``
-points (where ``r_cut="auto"`` keeps the all-pairs quality), then repeatedly *upsample* (every
-point becomes four, at a quarter of the new spacing around it in a random orientation) and
-*refine* at four times the points with the cut-off (`bnsampler.synthesis.synthesize` from that
+Beyond ``ALL_PAIRS_UP_TO`` points the fast profile sees the pairs within 6 d_hex and the
+spectrum up to 3 nu_hex, so the large-scale density of a set is only partly controlled (its Omega
+is several times the all-pairs one). This tries one route that keeps the cost per iteration
+linear: synthesize the step set at ``base`` points (where ``r_cut="auto"`` keeps the all-pairs
+quality), then repeatedly *upsample* (every point becomes four, at a quarter of the new spacing
+around it in a random orientation) and *refine* at four times the points with the default route
+at that size (`bnsampler.synthesis.synthesize` from that
 start, at a low start temperature ``T`` and an iteration cap ``M``: each ``--schedules`` entry
 ``T:M`` is one run), until the wanted size. The large-scale
-structure is inherited from the coarse level; the cut-off descent only has to fix the scales
+structure is inherited from the coarse level; the descent only has to fix the scales
 within its reach.
 
-For each size and seed, against the fast profile's own run (``cut-off``, `bnsampler.tiles.build_tile`
-with ``r_cut="auto"``, from a random start): nu_eff and Omega (`bnsampler.analysis.statistics`),
+For each size and seed, against the fast profile's own run (``default``, `bnsampler.tiles.build_tile`,
+from a random start): nu_eff and Omega (`bnsampler.analysis.statistics`),
 the CPU seconds of the synthesis (both threads counted; the multilevel's includes every level)
 and the iterations. Writes ``OUT/multilevel.md`` and ``OUT/multilevel.json``.
 """
@@ -83,7 +84,7 @@ def build_parser() -> argparse.ArgumentParser:
     ap.add_argument("--seeds", type=int, nargs="+", default=[0], help="synthesis seeds (default: %(default)s)")
     ap.add_argument("--schedules", nargs="+", default=["0.1:80", "0.05:80", "0.02:40"],
                     help="refinement schedules T:M (start temperature, iteration cap of each level)")
-    ap.add_argument("--no-baseline", action="store_true", help="skip the cut-off runs")
+    ap.add_argument("--no-baseline", action="store_true", help="skip the default-route runs")
     ap.add_argument("--out", type=Path, default=DEFAULT_OUT, help="output directory (default: %(default)s)")
     return ap
 
@@ -118,9 +119,9 @@ def main(argv: list[str] | None = None) -> int:
     print(json.dumps(run["base"]), flush=True)
     for n in a.sizes:
         for seed in a.seeds:
-            routes = [] if a.no_baseline else ["cut-off"]
+            routes = [] if a.no_baseline else ["default"]
             for route in routes + [f"multilevel T={sch}" for sch in a.schedules]:
-                if route == "cut-off":
+                if route == "default":
                     c0 = time.process_time()
                     pts, meta = build_tile("step", n, seed)
                     info = {"cpu_s": round(time.process_time() - c0, 1), "iterations": [int(meta["iterations"])]}
@@ -137,13 +138,14 @@ def main(argv: list[str] | None = None) -> int:
     stamp = {"scope": "synthesis", "sizes": [a.base, *a.sizes]}  # the default route at every level
     write_text(a.out / "multilevel.json", json.dumps(fp.stamp_json(run, **stamp), indent=1))
     b = run["base"]
-    md = ["# Large step sets: the fast profile's cut-off against a multilevel schedule", "",
+    md = ["# Large step sets: the fast profile's default route against a multilevel schedule", "",
           f"`{run['command']}`", "",
           f"Machine: {run['machine']} (shared; load average {run['load_before']} before, {run['load_after']} after; "
           f"{run['date']}). CPU seconds of the synthesis (both threads; the multilevel's includes every level from "
           f"{a.base} points); iterations per level. The {a.base}-point set: nu_eff {b['nu_eff']:.3f}, "
           f"Omega {b['omega']:.4f}. Multilevel T=T0:M: each refinement from temperature T0, at most M "
-          "iterations, with the fast profile's r_cut 'auto' (6 d_hex beyond ALL_PAIRS_UP_TO points).", "",
+          "iterations, with the fast profile's default route at that level's size (all pairs up to ALL_PAIRS_UP_TO points; beyond, "
+          "the cell list at 6 d_hex and the far field to 3 nu_hex).", "",
           "| n | seed | route | nu_eff | Omega | CPU s | iterations |", "|---|---|---|---|---|---|---|"]
     for r in run["rows"]:
         md.append(f"| {r['n']} | {r['seed']} | {r['route']} | {r['nu_eff']:.3f} | {r['omega']:.4f} | {r['cpu_s']:.1f} | "

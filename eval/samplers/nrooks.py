@@ -31,6 +31,7 @@ from __future__ import annotations
 import argparse
 import csv
 import json
+import sys
 import time
 from pathlib import Path
 
@@ -68,7 +69,8 @@ def _knob_ok(pat: str, spp: int) -> bool:
     return not isinstance(strata, int) or strata == 0 or (strata < spp and spp % strata == 0)
 
 
-def section_blocks(out: Path, spp_list=BLOCK_SPP, bases=BLOCK_BASES, *, knob: bool = True) -> list[dict]:
+def section_blocks(out: Path, spp_list=BLOCK_SPP, bases=BLOCK_BASES, *, knob: bool = True,
+                   command: str = "python -m eval nrooks --sections blocks") -> list[dict]:
     """The film blocks' statistics; ``knob``: step's ``-strata<m>`` patterns at `KNOB_SPP` too."""
     from bnsampler.mitsuba.tables import balanced_table
     rows = []
@@ -85,7 +87,7 @@ def section_blocks(out: Path, spp_list=BLOCK_SPP, bases=BLOCK_BASES, *, knob: bo
                              "mj": strata == "mj", **_stats(off, k), "seconds": time.perf_counter() - t0})
                 print(rows[-1], flush=True)
     lines = ["# Film block: unconstrained vs stratified (m strata per axis; m = spp: N-rooks; MJ: multi-jittered)", "",
-             "`python -m eval nrooks --sections blocks`. The balanced k x k-pixel block that repeats over the "
+             f"`{command}`. The balanced k x k-pixel block that repeats over the "
              "film (`bnsampler.mitsuba.tables.balanced_table`, tile seed 0; the patterns `<p>-strata<m>`, "
              f"`<p>-nrooks`, `<p>-mj`: `bnsampler.stratify.stratify_block`, {S.DEFAULT_ITERATIONS} iterations, "
              f"T = {S.DEFAULT_TEMPERATURE}). nu_eff in nu_hex, delta_min in d_hex; N-rooks defect = fraction of "
@@ -383,7 +385,8 @@ def main(argv: list[str] | None = None) -> int:
     if "routes" in a.sections:
         section_routes(a.out)
     if "blocks" in a.sections:
-        blocks = section_blocks(a.out, tuple(a.block_spp), tuple(a.bases), knob=not a.no_knob)
+        blocks = section_blocks(a.out, tuple(a.block_spp), tuple(a.bases), knob=not a.no_knob,
+                                command="python -m eval nrooks " + " ".join(sys.argv[1:] if argv is None else argv))
     if "render" in a.sections:
         section_render(a.out, seeds=a.seeds, spp_list=tuple(a.spp), zp_spp=tuple(a.zoneplate_spp),
                        knob=not a.no_knob)
