@@ -111,10 +111,7 @@ def test_command_exit_status(tmp_path, capsys):
 #: Result files that the check reports as stale, and why; each goes once it is rerun. A file
 #: outside this dict that is stale, unfingerprinted or uncovered fails the test, and so does an
 #: entry that no longer matches a reported file.
-KNOWN_STALE = {
-    "synthesis/multilevel": "the baseline row is the cut-off route without the far field; a rerun "
-                            "synthesizes 65536- and 262144-point sets per schedule (tens of CPU minutes)",
-}
+KNOWN_STALE: dict[str, str] = {}
 
 
 def _reported():

@@ -73,7 +73,7 @@ def _row(n: int, label: str, recs: list[dict]) -> str:
     load = f"{min(r['load'][0] for r in recs):.1f}–{max(r['load'][1] for r in recs):.1f}"
     rss = max(r["peak_rss_mib"] for r in recs)
     return (f"| {n} | {label} | {recs[0]['route']} | {len(recs)} | {mean('cpu'):.1f} | {mean('seconds'):.1f} | "
-            f"{mean('iterations'):.0f} | {far} | {mean('nu_eff'):.3f} | {np.mean(om):.4f} ± {sd:.4f} | {bands} | "
+            f"{mean('iterations'):.0f} | {far} | {mean('nu_eff'):.3f} | {np.mean(om):.4f}{f' ± {sd:.4f}' if len(om) > 1 else ''} | {bands} | "
             f"{mean('low_power'):.2e} | {rss:.0f} | {load} |")
 
 
@@ -97,7 +97,7 @@ def main(argv=None) -> int:
           f"Command: `python -m eval finish --sizes {' '.join(map(str, a.sizes))} --seeds {a.seeds}`. "
           f"Machine: {describe()}, shared with other jobs (1-minute load average over the row's runs). "
           "Each set in a fresh process; CPU s and wall s are the synthesis's (both threads), means over the "
-          "seeds; Omega is the mean ± standard deviation of the sets' own Omega; `Omega bands` = the share "
+          "seeds; Omega is the mean ± standard deviation of the sets' own Omega (one set: its Omega); `Omega bands` = the share "
           f"of Omega's integral over its ring in the bands {bands} nu_hex; `low P` = mean periodogram "
           "power over 0 < |k| < nu0/2; RSS = the largest peak resident memory of the row's processes. "
           "`finished by all pairs` / `far 12`: the options' route down to T = 0.01, then all pairs / the "
