@@ -13,8 +13,9 @@ and its gradient is exact: with ``a(k) = dE_far / dP(k) = 2 (Pbar_rho - t_rho) /
 
     dE_far / dx_j = -(4 pi / n) Im sum_k a(k) k S(k) exp(+2 pi i k . x_j),
 
-one type-1 transform (S) and one type-2 transform with two right-hand sides (the two gradient
-components). The transforms are finufft's (`FarField`); the choice against a direct sum and a
+one type-1 transform (S) and one type-2 transform: the modes pair up as (k, -k) with
+``S(-k) = conj S(k)``, so each component's sum is purely imaginary and one transform of
+``a(k) (k_x + i k_y) S(k)`` gives both. The transforms are finufft's (`FarField`); the choice against a direct sum and a
 numba kernel is measured in eval/results/synthesis/farfield_nufft.md.
 
 `FarField` holds the plans and the ring tables of one run; `far_power_target` gives a target's
@@ -99,13 +100,13 @@ class FarField:
         k = np.arange(-K, K + 1, dtype=np.float64)
         self._kx = np.broadcast_to(k[:, None], kk.shape).ravel()[self._idx]   # first index <-> x (finufft's order)
         self._ky = np.broadcast_to(k[None, :], kk.shape).ravel()[self._idx]
-        self._coef = np.zeros((2,) + kk.shape, dtype=np.complex128)
+        self._coef = np.zeros(kk.shape, dtype=np.complex128)
         shape = (2 * K + 1, 2 * K + 1)
         # upsampling 1.25, not 2: the smaller FFT outweighs the wider kernel at every size measured;
         # 2 where the tolerance is below what 1.25 reaches (finufft: about 1e-8)
         up = UPSAMPLING if eps >= 1e-8 else 2.0
         self._p1 = finufft.Plan(1, shape, 1, eps=eps, isign=-1, dtype="complex128", upsampfac=up)
-        self._p2 = finufft.Plan(2, shape, 2, eps=eps, isign=1, dtype="complex128", upsampfac=up)
+        self._p2 = finufft.Plan(2, shape, 1, eps=eps, isign=1, dtype="complex128", upsampfac=up)
         self.evaluations = 0
 
     def structure_factor(self, points: np.ndarray) -> np.ndarray:
@@ -133,11 +134,15 @@ class FarField:
         d = self.ring_power(S) - self.t
         E = float(np.sum(self.W * d * d) / self.M)
         aS = ((2.0 / self.M) * d * self.W / np.maximum(self.m, 1))[self._ring] * S.ravel()[self._idx]
-        coef = self._coef.reshape(2, -1)
-        coef[0, self._idx] = aS * self._kx
-        coef[1, self._idx] = aS * self._ky
+        # Both components from one transform: the modes come in pairs (k, -k) with S(-k) = conj S(k)
+        # and the same ring weight, so each sum A_x = sum aS k_x e^{ik.x} is purely imaginary, and
+        # A_x + i A_y = i Im A_x - Im A_y carries both.
+        self._coef.reshape(-1)[self._idx] = aS * (self._kx + 1j * self._ky)
         self._p2.setpts(*self._xy)
         c = self._p2.execute(self._coef)
-        grad = (-4.0 * np.pi / self.n) * c.imag.T
+        grad = np.empty((len(c), 2))
+        grad[:, 0] = c.imag
+        grad[:, 1] = -c.real
+        grad *= -4.0 * np.pi / self.n
         self.evaluations += 1
-        return E, np.ascontiguousarray(grad)
+        return E, grad

@@ -5,8 +5,9 @@
 For each n and far_k (modes 0 < |k| <= far_k nu_hex): the structure factor S(k) of n uniform
 points by finufft's type-1 transform (tolerance 1e-6, upsampling 2 and 1.25) and by the direct
 sums (`bnsampler.analysis.periodogram`'s factorised matrix product, BLAS), with their largest
-relative difference; and one far-field evaluation (`FarField.energy_and_gradient`: type 1 plus a
-two-column type 2). Best of ``--repeats`` wall seconds; the machine line records the load.
+relative difference; and one far-field evaluation (`FarField.energy_and_gradient`: type 1 plus
+one type 2) against the same evaluation with a two-column type 2 (one column per gradient
+component, `two_column_gradient`), with the largest relative difference of the two gradients. Best of ``--repeats`` wall seconds; the machine line records the load.
 """
 from __future__ import annotations
 
@@ -20,11 +21,27 @@ import numpy as np
 
 from bnsampler import spectra
 from bnsampler.atomic import write_text
-from bnsampler.methods.farfield import FarField
+from bnsampler.methods.farfield import UPSAMPLING, FarField
 from bnsampler.units import nu_hex
 
 from ..harness import fingerprint as fp
 from ..harness.machine import describe
+
+
+def two_column_gradient(ff: FarField, points: np.ndarray) -> np.ndarray:
+    """``dE_far/dx`` of ``points`` by a two-column type-2 transform (one column per component)."""
+    import finufft
+    K = ff.K
+    plan = finufft.Plan(2, (2 * K + 1, 2 * K + 1), 2, eps=1e-6, isign=1, upsampfac=UPSAMPLING)
+    S = ff.structure_factor(points)
+    d = ff.ring_power(S) - ff.t
+    aS = ((2.0 / ff.M) * d * ff.W / np.maximum(ff.m, 1))[ff._ring] * S.ravel()[ff._idx]
+    coef = np.zeros((2, (2 * K + 1) ** 2), dtype=np.complex128)
+    coef[0, ff._idx] = aS * ff._kx
+    coef[1, ff._idx] = aS * ff._ky
+    plan.setpts(*ff._xy)
+    c = plan.execute(coef.reshape(2, 2 * K + 1, 2 * K + 1))
+    return (-4.0 * np.pi / ff.n) * c.imag.T
 
 
 def _best(fn, repeats: int) -> float:
@@ -75,7 +92,10 @@ def main(argv=None) -> None:
                 err = float(np.abs(S - Sd).max() / np.abs(Sd).max())
             ff = FarField(n, spectra.StepSpectrum(1.0).power, fk)
             t_eval = _best(lambda: ff.energy_and_gradient(p), a.repeats)
-            rows.append((n, fk, shape[0] ** 2, res[2.0], res[1.25], t_dir, err, t_eval))
+            t_two = _best(lambda: two_column_gradient(ff, p), a.repeats)
+            g1, g2 = ff.energy_and_gradient(p)[1], two_column_gradient(ff, p)
+            gdiff = float(np.abs(g1 - g2).max() / np.abs(g2).max())
+            rows.append((n, fk, shape[0] ** 2, res[2.0], res[1.25], t_dir, err, t_eval, t_two, gdiff))
             print(rows[-1], flush=True)
     md = ["# The far field's transforms: finufft against the direct sums", "",
           f"Machine: {describe()}, shared: load average {load0:.1f} at the start, {os.getloadavg()[0]:.1f} at the end. "
@@ -84,10 +104,11 @@ def main(argv=None) -> None:
           f"Best of {a.repeats} wall "
           "seconds (the direct sums: one run). `direct` = the factorised sums of `analysis.periodogram` "
           "(numpy/BLAS matrix products, O(n K)); `rel. diff.` = max |S_nufft - S_direct| / max |S_direct|.", "",
-          "| n | far_k (nu_hex) | modes | type 1, upsampling 2 (s) | type 1, upsampling 1.25 (s) | direct (s) | rel. diff. | far-field evaluation (s) |",
-          "|---|---|---|---|---|---|---|---|"]
-    for n, fk, m, t2, t125, td, err, te in rows:
-        md.append(f"| {n} | {fk:g} | {m} | {t2:.3f} | {t125:.3f} | {td:.3f} | {err:.1e} | {te:.3f} |")
+          "| n | far_k (nu_hex) | modes | type 1, upsampling 2 (s) | type 1, upsampling 1.25 (s) | direct (s) | rel. diff. "
+          "| far-field evaluation (s) | with a two-column type 2 (s) | gradient rel. diff. |",
+          "|---|---|---|---|---|---|---|---|---|---|"]
+    for n, fk, m, t2, t125, td, err, te, tt, gd in rows:
+        md.append(f"| {n} | {fk:g} | {m} | {t2:.3f} | {t125:.3f} | {td:.3f} | {err:.1e} | {te:.3f} | {tt:.3f} | {gd:.1e} |")
     md += ["", fp.markdown_line("none")]
     write_text(Path(a.out) / "farfield_nufft.md", "\n".join(md) + "\n")
 
