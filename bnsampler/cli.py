@@ -56,8 +56,7 @@ def cmd_generate(args) -> int:
     pat = patterns.get_pattern(args.pattern)
     params = {k: _parse_value(v) for k, v in (kv.split("=", 1) for kv in args.param)}
     for key in ("profile", "nu0", "p0", "sigma", "preset", "spectrum", "alpha", "stuck_window", "n_bins",
-                "smoothing", "max_iterations", "dtype", "r_cut", "start", "finish", "finish_from",
-                "finish_refresh"):
+                "smoothing", "max_iterations", "dtype", "r_cut", "start", "finish", "finish_from"):
         val = getattr(args, key, None)
         if val is not None:
             params[key] = val
@@ -146,9 +145,6 @@ def build_parser() -> argparse.ArgumentParser:
                         "on the cut-off (far): the spectrum's fine structure, at a multiple of the time")
     s.add_argument("--finish-from", type=float, dest="finish_from",
                    help="temperature at which --finish takes over (default 0.01)")
-    s.add_argument("--finish-refresh", type=float, dest="finish_refresh",
-                   help="--finish far: the far field is recomputed once the points may have moved this "
-                        "fraction of its shortest wavelength (default 0.3)")
     sg.add_argument("-q", "--quiet", action="store_true")
     sg.set_defaults(func=cmd_generate)
 

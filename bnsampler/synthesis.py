@@ -39,8 +39,7 @@ def synthesize(target, n: int, *, method: str = "heck2013", seed: int = 0,
     ``start``, ``far_field`` (``"auto"``, ``"nufft"`` or None: the far field in frequency space
     beside a cut-off, `bnsampler.methods.farfield`), ``far_k``, ``far_weight``, ``far_refresh``,
     ``finish`` (None, ``"pairs"`` or ``"far"``: below the temperature ``finish_from`` the run
-    goes on by all pairs, or by the far field out to 12 nu_hex, `bnsampler.methods.common.FINISHES`,
-    refreshed after moves of ``finish_refresh / k_max``),
+    goes on by all pairs, or by the far field out to 12 nu_hex, `bnsampler.methods.common.FINISHES`),
     and ``constrain(points)``, which replaces the toroidal wrap after each move. The route taken
     is ``params["route"]`` of the result (``"pairs"``, ``"cells"`` or ``"cells+far"``; with a
     finish, both stages', e.g. ``"cells+far, then pairs"``, and ``params["stages"]``).

@@ -63,7 +63,6 @@ def test_budgets_bound_both_stages():
     (dict(finish="all"), "finish"),
     (dict(finish="pairs", finish_from=2.0), "finish_from"),
     (dict(finish="pairs", finish_from=1e-4), "finish_from"),
-    (dict(finish="far", finish_refresh=-0.1), "finish_refresh"),
 ])
 def test_bad_finish_options_name_the_parameter(opts, name):
     with pytest.raises(SynthesisError, match=name):
@@ -74,19 +73,3 @@ def test_a_far_finish_needs_a_cut_off():
     """``finish="far"`` adds the far field to the cut-off; at all pairs there is none to add."""
     with pytest.raises(SynthesisError, match="r_cut"):
         synthesize(StepSpectrum(1.0), 256, profile="fast", finish="far", r_cut=None, max_iterations=40)
-
-
-def test_a_far_finish_refreshes_its_far_field_by_finish_refresh():
-    """The far finish's own refresh threshold: 0 recomputes the far field every iteration of the
-    second stage, a large one only when the points have moved far; the first stage keeps
-    ``far_refresh``."""
-    kw = dict(profile="fast", finish="far", r_cut=4.0, far_field="nufft", far_k=3.0, t_start=0.02,
-              finish_from=0.01)
-    every = synthesize(StepSpectrum(1.0), 1024, seed=0, finish_refresh=0.0, **kw)
-    rare = synthesize(StepSpectrum(1.0), 1024, seed=0, finish_refresh=10.0, **kw)
-    first, second = every.params["stages"]
-    assert second["far_evaluations"] == second["iterations"] + 1  # every move scored, and the last
-    assert rare.params["stages"][1]["far_evaluations"] < second["far_evaluations"]
-    same = lambda s: {k: v for k, v in s.items() if k != "seconds"}  # noqa: E731
-    assert same(rare.params["stages"][0]) == same(first)  # same seed, same first stage
-    assert every.params["finish_refresh"] == 0.0 and every.params["far_refresh"] == 0.05

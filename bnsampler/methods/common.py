@@ -91,7 +91,6 @@ DEFAULTS: dict[str, Any] = dict(
     far_refresh=0.05,     # far field: recomputed once the points may have moved far_refresh / k_max
     finish=None,          # None; "pairs" or "far": below T = finish_from the run goes on by that route (`FINISHES`)
     finish_from=0.01,     # finish: the temperature at which the finishing route takes over
-    finish_refresh=0.3,   # finish="far": the finishing stage's far_refresh (moves are small there)
 )
 
 # The cut-off of the fast profile ("auto"), in units of d_hex, chosen from the accuracy/time

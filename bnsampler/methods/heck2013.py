@@ -74,7 +74,6 @@ def _checks(p: dict) -> list:
         ("finish", p["finish"] in common.FINISHES, f"one of {list(common.FINISHES)}"),
         ("finish_from", p["finish"] is None or rr(p["finish_from"], p["t_min"], p["t_start"], lo_open=True,
                                                   hi_open=True), "in (t_min, t_start)"),
-        ("finish_refresh", rr(p["finish_refresh"], 0.0, 10.0), "in [0, 10] (0: every iteration)"),
     ]
 
 
@@ -245,14 +244,11 @@ def _finished(target, n: int, p: dict, opts: dict, *, seed, init, callback, allo
     if callback is not None:
         kw["callback"] = lambda pr: callback(Progress(pr.iteration + first.iterations, pr.temperature,
                                                       pr.energy, pr.best_energy))
-    route = dict(common.FINISHES[p["finish"]])
-    if p["finish"] == "far":
-        route["far_refresh"] = p["finish_refresh"]
+    route = common.FINISHES[p["finish"]]
     second = heck2013(target, n, init=first.points,
                       **{**opts, "finish": None, "t_start": p["finish_from"], **route, **rest}, **kw)
     params = dict(second.params)
-    params.update(finish=p["finish"], finish_from=p["finish_from"], finish_refresh=p["finish_refresh"],
-                  far_refresh=p["far_refresh"], t_start=p["t_start"],
+    params.update(finish=p["finish"], finish_from=p["finish_from"], t_start=p["t_start"],
                   route=f"{first.params['route']}, then {second.params['route']}",
                   stages=[_stage(first), _stage(second)])
     return SynthesisResult(points=second.points, energy=second.energy, iterations=first.iterations + second.iterations,

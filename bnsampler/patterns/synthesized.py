@@ -28,7 +28,6 @@ _SYNTH_PARAMS = {
     "exact_forces": (PROFILE["exact_forces"], "recompute the histogram before the forces (2x cost)"),
     "finish": (PROFILE["finish"], "below finish_from go on by all pairs (pairs) or the far field to 12 nu_hex (far)"),
     "finish_from": (PROFILE["finish_from"], "temperature at which finish takes over"),
-    "finish_refresh": (PROFILE["finish_refresh"], "finish far: refresh after moves of this fraction of the shortest wavelength"),
 }
 _SYNTH_KEYS = tuple(_SYNTH_PARAMS)
 
