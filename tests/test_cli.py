@@ -83,3 +83,16 @@ def test_generate_all_pairs_and_cut_off_flags(tmp_path):
     assert main(["generate", "step", "-n", "300", "-o", str(out), "-q", "--max-iterations", "5",
                  "--all-pairs"]) == 0
     assert load_points(out)[1]["synthesis"]["kernel"] == "pairs"
+
+
+def test_generate_finish_flags_reach_the_synthesis(tmp_path, capsys):
+    """--finish and --finish-from take the run to its second stage; a bad value names the option."""
+    out = tmp_path / "f.npz"
+    assert main(["generate", "step", "-n", "600", "-o", str(out), "-q", "--r-cut", "4",
+                 "--finish", "pairs", "--finish-from", "0.05"]) == 0
+    syn = load_points(out)[1]["synthesis"]
+    assert syn["finish"] == "pairs" and syn["finish_from"] == 0.05
+    assert syn["route"] == "cells, then pairs" and len(syn["stages"]) == 2
+    assert main(["generate", "step", "-n", "600", "-o", str(tmp_path / "g.npz"), "-q",
+                 "--finish", "pairs", "--finish-from", "5"]) == 2
+    assert "finish_from" in capsys.readouterr().err and not (tmp_path / "g.npz").exists()
