@@ -87,6 +87,29 @@ def child(n: int, opts: dict, seed: int, quality_up_to: int) -> None:
     print(json.dumps(rec))
 
 
+def cached_child(cell: Path, n: int, opts: dict, seed: int, quality_up_to: int, label: str, *,
+                 run: bool = True) -> dict | None:
+    """The record of `child` (n, opts, seed) cached in ``cell``, with ``label`` and the 1-, 5- and
+    15-minute load averages before and after; run in a fresh process where the cell is missing or
+    was made with another route at ``n`` (`route_digest`), unless ``run`` is False (then None)."""
+    try:
+        rec = json.loads(cell.read_text())
+    except (FileNotFoundError, json.JSONDecodeError):
+        rec = None
+    if rec is not None and rec.get("route_digest") == route_digest(n):
+        return rec
+    if not run:
+        return None
+    print(f"[bench] n={n} {label} seed {seed} ...", file=sys.stderr, flush=True)
+    load0 = os.getloadavg()
+    cmd = [sys.executable, "-m", "eval.bench.bench_scaling", str(n), json.dumps(opts), str(seed), str(quality_up_to)]
+    res = subprocess.run(cmd, check=True, capture_output=True, text=True).stdout
+    rec = json.loads(res.strip().splitlines()[-1])
+    rec.update(label=label, load_before=list(load0), load_after=list(os.getloadavg()))
+    write_text(cell, json.dumps(rec))
+    return rec
+
+
 def _slope(points) -> float:
     """Log-log slope of ``(n, y)`` points (nan for fewer than two)."""
     if len(points) < 2:
@@ -118,24 +141,10 @@ def run(args) -> None:
                 continue
             for seed in range(args.seeds):
                 key = "-".join(f"{k}{v}" for k, v in sorted(opts.items())) or "default"
-                cell = cells / f"scaling-n{n}-{key}-s{seed}.json"
-                try:
-                    rec = json.loads(cell.read_text())
-                except (FileNotFoundError, json.JSONDecodeError):
-                    rec = None
-                if rec is not None and rec.get("route_digest") != route_digest(n):
-                    rec = None  # made with another route: runs again
-                if rec is None and args.table_only:
-                    continue
+                rec = cached_child(cells / f"scaling-n{n}-{key}-s{seed}.json", n, opts, seed, args.quality_up_to,
+                                   label, run=not args.table_only)
                 if rec is None:
-                    print(f"[bench] scaling n={n} {label} seed {seed} ...", file=sys.stderr, flush=True)
-                    load0 = os.getloadavg()
-                    cmd = [sys.executable, "-m", "eval.bench.bench_scaling", str(n), json.dumps(opts), str(seed),
-                           str(args.quality_up_to)]
-                    res = subprocess.run(cmd, check=True, capture_output=True, text=True).stdout
-                    rec = json.loads(res.strip().splitlines()[-1])
-                    rec.update(label=label, load_before=list(load0), load_after=list(os.getloadavg()))
-                    write_text(cell, json.dumps(rec))
+                    continue
                 print(f"[bench] {rec}", file=sys.stderr, flush=True)
                 recs.append(rec)
     _write(args, out, recs)

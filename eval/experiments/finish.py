@@ -13,17 +13,13 @@ its n differs from the one it recorded.
 from __future__ import annotations
 
 import argparse
-import json
-import os
-import subprocess
-import sys
 from pathlib import Path
 
 import numpy as np
 
 from bnsampler.atomic import write_text
 
-from ..bench.bench_scaling import OMEGA_BANDS, route_digest
+from ..bench.bench_scaling import OMEGA_BANDS, cached_child
 from ..harness import commandline
 from ..harness import fingerprint as fp
 from ..harness.machine import describe
@@ -39,27 +35,13 @@ CONFIGS = {
     262144: [("default", {}),
              ("cells 6 + far 3, finished by far 12", dict(_FAR3, r_cut=6.0, finish="far"))],
 }
-#: n -> the most seeds run there (the far field out to 12 nu_hex holds about 6 GB at 262144 points)
+#: n -> the most seeds run there (the far field out to 12 nu_hex holds about 4 GB at 262144 points)
 MAX_SEEDS = {262144: 1}
 
 
 def _cell(out: Path, n: int, label: str, opts: dict, seed: int) -> dict:
     key = label.replace(" ", "_").replace(",", "").replace("+", "")
-    cell = out / "cells" / f"finish-n{n}-{key}-s{seed}.json"
-    try:
-        rec = json.loads(cell.read_text())
-        if rec.get("route_digest") == route_digest(n):
-            return rec
-    except (FileNotFoundError, json.JSONDecodeError):
-        pass
-    print(f"[finish] n={n} {label} seed {seed} ...", file=sys.stderr, flush=True)
-    load0 = os.getloadavg()[0]
-    cmd = [sys.executable, "-m", "eval.bench.bench_scaling", str(n), json.dumps(opts), str(seed), str(n)]
-    res = subprocess.run(cmd, check=True, capture_output=True, text=True).stdout
-    rec = json.loads(res.strip().splitlines()[-1])
-    rec.update(label=label, load=[load0, os.getloadavg()[0]])
-    write_text(cell, json.dumps(rec))
-    return rec
+    return cached_child(out / "cells" / f"finish-n{n}-{key}-s{seed}.json", n, opts, seed, n, label)
 
 
 def _row(n: int, label: str, recs: list[dict]) -> str:
@@ -70,7 +52,7 @@ def _row(n: int, label: str, recs: list[dict]) -> str:
     bands = " / ".join(f"{b:.2f}" for b in np.mean([r["omega_bands"] for r in recs], axis=0))
     fe = [r["far_evaluations"] for r in recs if r.get("far_evaluations") is not None]
     far = f"{np.mean(fe):.0f}" if fe else "–"
-    load = f"{min(r['load'][0] for r in recs):.1f}–{max(r['load'][1] for r in recs):.1f}"
+    load = f"{min(r['load_before'][0] for r in recs):.1f}–{max(r['load_after'][0] for r in recs):.1f}"
     rss = max(r["peak_rss_mib"] for r in recs)
     return (f"| {n} | {label} | {recs[0]['route']} | {len(recs)} | {mean('cpu'):.1f} | {mean('seconds'):.1f} | "
             f"{mean('iterations'):.0f} | {far} | {mean('nu_eff'):.3f} | {np.mean(om):.4f}{f' ± {sd:.4f}' if len(om) > 1 else ''} | {bands} | "
