@@ -15,8 +15,8 @@ and its gradient is exact: with ``a(k) = dE_far / dP(k) = 2 (Pbar_rho - t_rho) /
 
 one type-1 transform (S) and one type-2 transform: the modes pair up as (k, -k) with
 ``S(-k) = conj S(k)``, so each component's sum is purely imaginary and one transform of
-``a(k) (k_x + i k_y) S(k)`` gives both. The transforms are finufft's (`FarField`); the choice against a direct sum and a
-numba kernel is measured in eval/results/synthesis/farfield_nufft.md.
+``a(k) (k_x + i k_y) S(k)`` gives both. The transforms are finufft's (`FarField`); the choice
+against a direct sum and a numba kernel is measured in eval/results/synthesis/farfield_nufft.md.
 
 `FarField` holds the plans and the ring tables of one run; `far_power_target` gives a target's
 P_t (a Spectrum's ``power``), or None for a g_t given as a callable or a table.
@@ -128,15 +128,17 @@ class FarField:
         d = self.ring_power(self.structure_factor(points)) - self.t
         return float(np.sum(self.W * d * d) / self.M)
 
-    def energy_and_gradient(self, points: np.ndarray) -> tuple[float, np.ndarray]:
-        """``(E_far, dE_far/dx)`` of ``points``, the gradient an ``(n, 2)`` float64 array."""
-        S = self.structure_factor(points)
+    def mode_coefficients(self, S: np.ndarray) -> tuple[float, np.ndarray]:
+        """``(E_far, a(k) S(k))`` from the structure factor ``S``, over the kept modes (flat)."""
         d = self.ring_power(S) - self.t
         E = float(np.sum(self.W * d * d) / self.M)
         aS = ((2.0 / self.M) * d * self.W / np.maximum(self.m, 1))[self._ring] * S.ravel()[self._idx]
-        # Both components from one transform: the modes come in pairs (k, -k) with S(-k) = conj S(k)
-        # and the same ring weight, so each sum A_x = sum aS k_x e^{ik.x} is purely imaginary, and
-        # A_x + i A_y = i Im A_x - Im A_y carries both.
+        return E, aS
+
+    def energy_and_gradient(self, points: np.ndarray) -> tuple[float, np.ndarray]:
+        """``(E_far, dE_far/dx)`` of ``points``, the gradient an ``(n, 2)`` float64 array."""
+        E, aS = self.mode_coefficients(self.structure_factor(points))
+        # A_x + i A_y with A = sum aS k e^{ik.x} purely imaginary (module docstring): i Im A_x - Im A_y
         self._coef.reshape(-1)[self._idx] = aS * (self._kx + 1j * self._ky)
         self._p2.setpts(*self._xy)
         c = self._p2.execute(self._coef)

@@ -7,7 +7,8 @@ points by finufft's type-1 transform (tolerance 1e-6, upsampling 2 and 1.25) and
 sums (`bnsampler.analysis.periodogram`'s factorised matrix product, BLAS), with their largest
 relative difference; and one far-field evaluation (`FarField.energy_and_gradient`: type 1 plus
 one type 2) against the same evaluation with a two-column type 2 (one column per gradient
-component, `two_column_gradient`), with the largest relative difference of the two gradients. Best of ``--repeats`` wall seconds; the machine line records the load.
+component, `two_column_gradient`), with the largest relative difference of the two gradients.
+Best of ``--repeats`` wall seconds; the machine line records the load.
 """
 from __future__ import annotations
 
@@ -33,9 +34,7 @@ def two_column_gradient(ff: FarField, points: np.ndarray) -> np.ndarray:
     import finufft
     K = ff.K
     plan = finufft.Plan(2, (2 * K + 1, 2 * K + 1), 2, eps=1e-6, isign=1, upsampfac=UPSAMPLING)
-    S = ff.structure_factor(points)
-    d = ff.ring_power(S) - ff.t
-    aS = ((2.0 / ff.M) * d * ff.W / np.maximum(ff.m, 1))[ff._ring] * S.ravel()[ff._idx]
+    _, aS = ff.mode_coefficients(ff.structure_factor(points))
     coef = np.zeros((2, (2 * K + 1) ** 2), dtype=np.complex128)
     coef[0, ff._idx] = aS * ff._kx
     coef[1, ff._idx] = aS * ff._ky
