@@ -110,6 +110,36 @@ def test_far_route_lowers_the_far_energy_on_a_fixed_seed():
     assert E1 < ff.energy(cut.points)
 
 
+def test_far_field_beside_the_pair_kernel_gives_the_same_set(monkeypatch):
+    """The far field evaluated in a thread while the pair kernel runs, against evaluated in line."""
+    import importlib
+    heck2013 = importlib.import_module("bnsampler.methods.heck2013")
+    kw = dict(seed=3, profile="fast", r_cut=3.0, far_field="nufft", far_k=3.0, max_iterations=60, far_refresh=0.3)
+    runs = []
+    for beside in (True, False):
+        monkeypatch.setattr(heck2013, "FAR_BESIDE", beside)
+        runs.append(synthesize(spectra.StepSpectrum(1.0), 2048, **kw))
+    a, b = runs
+    assert np.array_equal(a.points, b.points) and a.energy == b.energy
+    assert a.params["far_evaluations"] == b.params["far_evaluations"] < a.iterations + 1
+
+
+def test_mode_passes_match_their_numpy_formulas():
+    """The numba passes over the modes (ring means; gradient coefficients) against numpy."""
+    n, target = 300, spectra.SinglePeakSpectrum()
+    p = np.random.default_rng(8).random((n, 2))
+    ff = spectral.FarField(n, target.power, 2.0)
+    S = ff.structure_factor(p)
+    s = S.ravel()[ff._idx]
+    Pbar = np.bincount(ff._ring, weights=np.abs(s) ** 2 / n, minlength=len(ff.m)) / np.maximum(ff.m, 1)
+    assert np.allclose(ff.ring_power(S), Pbar, rtol=1e-13, atol=1e-15)
+    E, a = ff.ring_coefficients(S)
+    coef = np.zeros(S.size, dtype=complex)
+    spectral._gradient_coefficients(S.ravel(), ff._idx, ff._ring, a, ff._kx, ff._ky, coef)
+    assert np.allclose(coef[ff._idx], a[ff._ring] * s * (ff._kx + 1j * ff._ky), rtol=1e-13, atol=0)
+    assert np.count_nonzero(coef) == np.count_nonzero(a[ff._ring] * s) and E == ff.energy(p)
+
+
 def test_auto_route_by_n_profile_and_target():
     step = spectra.StepSpectrum(1.0)
     # up to ALL_PAIRS_UP_TO points all pairs; beyond, the cell list plus the far field

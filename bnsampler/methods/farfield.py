@@ -19,7 +19,10 @@ one type-1 transform (S) and one type-2 transform: the modes pair up as (k, -k) 
 against a direct sum and a numba kernel is measured in eval/results/synthesis/farfield_nufft.md.
 
 `FarField` holds the plans and the ring tables of one run; `far_power_target` gives a target's
-P_t (a Spectrum's ``power``), or None for a g_t given as a callable or a table.
+P_t (a Spectrum's ``power``), or None for a g_t given as a callable or a table. The passes over
+the modes between the two transforms (ring means, coefficients) are one numba kernel each, and
+every call releases the GIL, so the synthesis evaluates the far field in a thread beside the
+near field's pair kernel (`bnsampler.methods.heck2013`).
 """
 from __future__ import annotations
 
@@ -28,11 +31,36 @@ from typing import Callable
 
 import numpy as np
 
+from ..lazy import nb
 from ..units import nu_hex
 
 __all__ = ["FarField", "far_power_target", "ring_tables"]
 
 UPSAMPLING = 1.25  # finufft's upsampling factor, measured in eval/results/synthesis/farfield_nufft.md
+# finufft's threads: one; two gain little wall time and cost as much CPU (farfield_nufft.md), and
+# the synthesis runs the transforms beside the two-threaded pair kernel.
+THREADS = 1
+_JIT = dict(nogil=True, cache=True, error_model="numpy")
+
+
+@nb.njit(**_JIT)
+def _ring_means(S, idx, ring, counts, n):
+    """Mean of ``|S(k)|^2 / n`` over each ring: the kept modes ``idx`` (flat) with rings ``ring``."""
+    out = np.zeros(counts.shape[0])
+    for j in range(idx.shape[0]):
+        s = S[idx[j]]
+        out[ring[j]] += (s.real * s.real + s.imag * s.imag) / n
+    for r in range(out.shape[0]):
+        out[r] /= max(counts[r], 1)
+    return out
+
+
+@nb.njit(**_JIT)
+def _gradient_coefficients(S, idx, ring, factor, kx, ky, coef):
+    """``coef[idx] = factor[ring] S(k) (k_x + i k_y)`` over the kept modes, in place (flat)."""
+    for j in range(idx.shape[0]):
+        s = S[idx[j]] * factor[ring[j]]
+        coef[idx[j]] = s * complex(kx[j], ky[j])
 
 
 def far_power_target(target) -> Callable[[np.ndarray, int], np.ndarray] | None:
@@ -77,9 +105,14 @@ class FarField:
         Largest frequency kept, in units of nu_hex.
     eps : float
         finufft's relative tolerance.
+    decay : float
+        Ring weight exponent: ring ``rho`` weighs ``m_rho (nu_hex / rho)^decay``.
+    threads : int
+        finufft's threads.
     """
 
-    def __init__(self, n: int, power: Callable, k_max: float, eps: float = 1e-6, decay: float = 2.0):
+    def __init__(self, n: int, power: Callable, k_max: float, eps: float = 1e-6, decay: float = 2.0,
+                 threads: int = THREADS):
         import finufft  # imported with the far field only
         self.n = int(n)
         self.k_abs = float(k_max) * nu_hex(self.n)
@@ -105,8 +138,10 @@ class FarField:
         # upsampling 1.25, not 2: the smaller FFT outweighs the wider kernel at every size measured;
         # 2 where the tolerance is below what 1.25 reaches (finufft: about 1e-8)
         up = UPSAMPLING if eps >= 1e-8 else 2.0
-        self._p1 = finufft.Plan(1, shape, 1, eps=eps, isign=-1, dtype="complex128", upsampfac=up)
-        self._p2 = finufft.Plan(2, shape, 1, eps=eps, isign=1, dtype="complex128", upsampfac=up)
+        kw = dict(eps=eps, dtype="complex128", upsampfac=up, nthreads=int(threads))
+        self._p1 = finufft.Plan(1, shape, 1, isign=-1, **kw)
+        self._p2 = finufft.Plan(2, shape, 1, isign=1, **kw)
+        self._ones = np.ones(self.n, dtype=np.complex128)
         self.evaluations = 0
 
     def structure_factor(self, points: np.ndarray) -> np.ndarray:
@@ -115,31 +150,33 @@ class FarField:
         y = np.ascontiguousarray(2.0 * np.pi * points[:, 1], dtype=np.float64)
         self._p1.setpts(x, y)
         self._xy = (x, y)
-        return self._p1.execute(np.ones(len(x), dtype=np.complex128))
+        return self._p1.execute(self._ones)
 
     def ring_power(self, S: np.ndarray) -> np.ndarray:
         """Mean of ``P(k) = |S(k)|^2 / n`` over each ring (ring 0 empty: 0)."""
-        s = S.ravel()[self._idx]
-        P = (s.real ** 2 + s.imag ** 2) / self.n
-        return np.bincount(self._ring, weights=P, minlength=len(self.m)) / np.maximum(self.m, 1)
+        return _ring_means(S.reshape(-1), self._idx, self._ring, self.m, float(self.n))
 
     def energy(self, points: np.ndarray) -> float:
         """E_far of ``points`` (no gradient)."""
         d = self.ring_power(self.structure_factor(points)) - self.t
         return float(np.sum(self.W * d * d) / self.M)
 
+    def ring_coefficients(self, S: np.ndarray) -> tuple[float, np.ndarray]:
+        """``(E_far, a)`` from the structure factor ``S``: ``a[rho] = dE_far / dP(k)`` on ring rho."""
+        d = self.ring_power(S) - self.t
+        return float(np.sum(self.W * d * d) / self.M), (2.0 / self.M) * d * self.W / np.maximum(self.m, 1)
+
     def mode_coefficients(self, S: np.ndarray) -> tuple[float, np.ndarray]:
         """``(E_far, a(k) S(k))`` from the structure factor ``S``, over the kept modes (flat)."""
-        d = self.ring_power(S) - self.t
-        E = float(np.sum(self.W * d * d) / self.M)
-        aS = ((2.0 / self.M) * d * self.W / np.maximum(self.m, 1))[self._ring] * S.ravel()[self._idx]
-        return E, aS
+        E, a = self.ring_coefficients(S)
+        return E, a[self._ring] * S.ravel()[self._idx]
 
     def energy_and_gradient(self, points: np.ndarray) -> tuple[float, np.ndarray]:
         """``(E_far, dE_far/dx)`` of ``points``, the gradient an ``(n, 2)`` float64 array."""
-        E, aS = self.mode_coefficients(self.structure_factor(points))
+        S = self.structure_factor(points)
+        E, a = self.ring_coefficients(S)
         # A_x + i A_y with A = sum aS k e^{ik.x} purely imaginary (module docstring): i Im A_x - Im A_y
-        self._coef.reshape(-1)[self._idx] = aS * (self._kx + 1j * self._ky)
+        _gradient_coefficients(S.reshape(-1), self._idx, self._ring, a, self._kx, self._ky, self._coef.reshape(-1))
         self._p2.setpts(*self._xy)
         c = self._p2.execute(self._coef)
         grad = np.empty((len(c), 2))

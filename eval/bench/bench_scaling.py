@@ -6,11 +6,12 @@ periodogram power below nu0 / 2 (finufft, any n) and, up to ``--quality-up-to`` 
 Omega of its radial spectrum (`bnsampler.analysis`, all pairs: O(n^2)). Configurations: the
 default route, and the cell list alone at the same r_cut (``far_field=None``), the baseline of the
 same run. Each finished run is a file under ``OUT/cells``, so an interrupted run resumes; a cell
-records the digest of the synthesis route at its n (`route_digest`) and runs again once the code's
-route differs.
+records the digest of the synthesis route at its n (`route_digest`) and of the synthesis code
+(`code_digest`) and runs again once either differs (``--table-only`` keeps such a cell and says so).
 """
 from __future__ import annotations
 
+import hashlib
 import json
 import math
 import os
@@ -70,6 +71,19 @@ def route_digest(n: int) -> str:
     return fp.current("synthesis", sizes=(n,))[f"synthesis@{n}"]
 
 
+#: the sources whose text shapes a synthesized set (relative to the package folder)
+CODE = ("synthesis.py", "methods/*.py", "kernels.py", "rdf.py", "hankel.py", "units.py", "pointset.py", "spectra/*.py")
+
+
+def code_digest() -> str:
+    """A digest of the synthesis code's source text (`CODE`): a cell made by other code is redone."""
+    root = Path(synthesize.__code__.co_filename).resolve().parent
+    h = hashlib.sha256()
+    for path in sorted({p for pattern in CODE for p in root.glob(pattern)}):
+        h.update(path.relative_to(root).as_posix().encode() + b"\0" + path.read_bytes())
+    return h.hexdigest()[:10]
+
+
 def child(n: int, opts: dict, seed: int, quality_up_to: int) -> None:
     """One synthesis in this process; prints one JSON line."""
     t0, c0 = time.perf_counter(), time.process_time()
@@ -79,7 +93,8 @@ def child(n: int, opts: dict, seed: int, quality_up_to: int) -> None:
     rec = {"n": n, "options": opts, "seed": seed, "seconds": wall, "cpu": cpu, "iterations": res.iterations,
            "route": res.params["route"], "r_cut": res.params["r_cut"], "far_k": res.params.get("far_k"),
            "far_evaluations": res.params.get("far_evaluations"), "peak_rss_mib": rss,
-           "low_power": low_power(res.points, nu_max(n)), "route_digest": route_digest(n)}
+           "low_power": low_power(res.points, nu_max(n)), "route_digest": route_digest(n),
+           "code_digest": code_digest()}
     if n <= quality_up_to:
         nu, P = analysis.radial_spectrum(res.points)
         rec.update(nu_eff=analysis.nu_eff(nu, P, n), omega=analysis.omega(nu, P, n),
@@ -91,13 +106,20 @@ def cached_child(cell: Path, n: int, opts: dict, seed: int, quality_up_to: int, 
                  run: bool = True) -> dict | None:
     """The record of `child` (n, opts, seed) cached in ``cell``, with ``label`` and the 1-, 5- and
     15-minute load averages before and after; run in a fresh process where the cell is missing or
-    was made with another route at ``n`` (`route_digest`), unless ``run`` is False (then None)."""
+    was made with another route at ``n`` (`route_digest`) or by other code (`code_digest`). With
+    ``run`` False nothing runs: a missing cell or one of another route gives None, one made by
+    other code is returned with a warning."""
     try:
         rec = json.loads(cell.read_text())
     except (FileNotFoundError, json.JSONDecodeError):
         rec = None
     if rec is not None and rec.get("route_digest") == route_digest(n):
-        return rec
+        if rec.get("code_digest") == code_digest():
+            return rec
+        if not run:
+            print(f"[bench] warning: {cell.name} was made by other synthesis code; kept (--table-only)",
+                  file=sys.stderr, flush=True)
+            return rec
     if not run:
         return None
     print(f"[bench] n={n} {label} seed {seed} ...", file=sys.stderr, flush=True)

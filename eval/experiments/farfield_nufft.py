@@ -9,6 +9,12 @@ relative difference; and one far-field evaluation (`FarField.energy_and_gradient
 one type 2) against the same evaluation with a two-column type 2 (one column per gradient
 component, `two_column_gradient`), with the largest relative difference of the two gradients.
 Best of ``--repeats`` wall seconds; the machine line records the load.
+
+The second table chooses finufft's threads and tolerance for the synthesis (`farfield.THREADS`,
+`heck2013.FAR_EPS`): one evaluation's wall and CPU seconds on a partly converged step set (a
+short synthesis, so that the low frequencies carry the small power they have in a run), and its
+error against an evaluation at tolerance 1e-12: the gradient's (max abs difference over max abs)
+and the ring means' (the largest relative difference of a ring mean ``Pbar_rho``).
 """
 from __future__ import annotations
 
@@ -44,12 +50,42 @@ def two_column_gradient(ff: FarField, points: np.ndarray) -> np.ndarray:
 
 
 def _best(fn, repeats: int) -> float:
-    ts = []
+    return _best_wall_cpu(fn, repeats)[0]
+
+
+def _best_wall_cpu(fn, repeats: int) -> tuple[float, float]:
+    """The best wall seconds of ``repeats`` calls, and that call's CPU seconds (process, all threads)."""
+    best = (math.inf, math.inf)
     for _ in range(repeats):
-        t = time.perf_counter()
+        t, c = time.perf_counter(), time.process_time()
         fn()
-        ts.append(time.perf_counter() - t)
-    return min(ts)
+        best = min(best, (time.perf_counter() - t, time.process_time() - c))
+    return best
+
+
+#: the settings the second table compares: (finufft threads, tolerance)
+SETTINGS = ((2, 1e-6), (1, 1e-6), (1, 1e-5), (1, 1e-4), (1, 1e-3))
+
+
+def settings_rows(n: int, far_k: float, repeats: int) -> list[tuple]:
+    """``(n, far_k, threads, eps, wall s, CPU s, gradient err, ring-mean err)`` per `SETTINGS`."""
+    from bnsampler.patterns.synthesized import run_step
+    p = run_step(n, seed=0, max_iterations=30).points
+    power = spectra.StepSpectrum(1.0).power
+    ref = FarField(n, power, far_k, eps=1e-12)
+    S0 = ref.structure_factor(p)
+    P0, g0 = ref.ring_power(S0), ref.energy_and_gradient(p)[1]
+    rings = ref.m > 0
+    rows = []
+    for threads, eps in SETTINGS:
+        ff = FarField(n, power, far_k, eps=eps, threads=threads)
+        wall, cpu = _best_wall_cpu(lambda: ff.energy_and_gradient(p), repeats)
+        g = ff.energy_and_gradient(p)[1]
+        P = ff.ring_power(ff.structure_factor(p))
+        rows.append((n, far_k, threads, eps, wall, cpu, float(np.abs(g - g0).max() / np.abs(g0).max()),
+                     float((np.abs(P - P0)[rings] / P0[rings]).max())))
+        print(rows[-1], flush=True)
+    return rows
 
 
 def _direct(p: np.ndarray, K: int) -> np.ndarray:
@@ -68,6 +104,8 @@ def main(argv=None) -> None:
     ap.add_argument("--far-k", type=float, nargs="+", default=[3.0, 12.0], dest="far_k")
     ap.add_argument("--direct-up-to", type=int, default=16384, dest="direct_up_to")
     ap.add_argument("--repeats", type=int, default=3)
+    ap.add_argument("--settings-sizes", type=int, nargs="+", default=[65536, 262144], dest="settings_sizes",
+                    help="sizes of the threads/tolerance table (at far_k 3 and 12 up to 65536 points, 3 beyond)")
     ap.add_argument("--out", default="eval/results/synthesis")
     a = ap.parse_args(argv)
     load0 = os.getloadavg()[0]
@@ -96,10 +134,13 @@ def main(argv=None) -> None:
             gdiff = float(np.abs(g1 - g2).max() / np.abs(g2).max())
             rows.append((n, fk, shape[0] ** 2, res[2.0], res[1.25], t_dir, err, t_eval, t_two, gdiff))
             print(rows[-1], flush=True)
+    srows = [r for n in a.settings_sizes for fk in a.far_k if fk <= 3.0 or n <= 65536
+             for r in settings_rows(n, fk, a.repeats)]
     md = ["# The far field's transforms: finufft against the direct sums", "",
           f"Machine: {describe()}, shared: load average {load0:.1f} at the start, {os.getloadavg()[0]:.1f} at the end. "
           f"finufft {finufft.__version__}. Command: `python -m eval.experiments.farfield_nufft --sizes "
-          f"{' '.join(map(str, a.sizes))} --far-k {' '.join(f'{k:g}' for k in a.far_k)} --repeats {a.repeats}`. "
+          f"{' '.join(map(str, a.sizes))} --far-k {' '.join(f'{k:g}' for k in a.far_k)} --repeats {a.repeats} --settings-sizes "
+          f"{' '.join(map(str, a.settings_sizes))}`. "
           f"Best of {a.repeats} wall "
           "seconds (the direct sums: one run). `direct` = the factorised sums of `analysis.periodogram` "
           "(numpy/BLAS matrix products, O(n K)); `rel. diff.` = max |S_nufft - S_direct| / max |S_direct|.", "",
@@ -108,6 +149,15 @@ def main(argv=None) -> None:
           "|---|---|---|---|---|---|---|---|---|---|"]
     for n, fk, m, t2, t125, td, err, te, tt, gd in rows:
         md.append(f"| {n} | {fk:g} | {m} | {t2:.3f} | {t125:.3f} | {td:.3f} | {err:.1e} | {te:.3f} | {tt:.3f} | {gd:.1e} |")
+    md += ["", "## finufft's threads and tolerance in the synthesis", "",
+           "One far-field evaluation (type 1, the ring passes, type 2) on a step set after 30 iterations of "
+           "its synthesis; best of the repeats (wall) and that run's CPU seconds; errors against tolerance 1e-12: "
+           "`gradient err.` = max |g - g_ref| / max |g_ref|, `ring-mean err.` = max over rings of "
+           "|Pbar - Pbar_ref| / Pbar_ref.", "",
+           "| n | far_k (nu_hex) | threads | tolerance | wall s | CPU s | gradient err. | ring-mean err. |",
+           "|---|---|---|---|---|---|---|---|"]
+    for n, fk, th, eps, w, c, ge, pe in srows:
+        md.append(f"| {n} | {fk:g} | {th} | {eps:.0e} | {w:.3f} | {c:.3f} | {ge:.1e} | {pe:.1e} |")
     md += ["", fp.markdown_line("none")]
     write_text(Path(a.out) / "farfield_nufft.md", "\n".join(md) + "\n")
 
