@@ -40,8 +40,7 @@ __all__ = ["pair_histogram", "forces_and_histogram", "kernel_method", "cell_grid
 # every target measured and from the cache. So no test depends on the bits of a synthesized
 # set or compares kernel results across processes, and the statistical tests take their bounds
 # from the spread over seeds and targets (the same report).
-# nogil: the synthesis evaluates its far field in a thread while a pair kernel runs.
-_JIT = dict(fastmath=True, error_model="numpy", cache=True, nogil=True)
+_JIT = dict(fastmath=True, error_model="numpy", cache=True)
 
 
 def n_chunks(n: int) -> int:

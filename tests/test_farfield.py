@@ -110,20 +110,6 @@ def test_far_route_lowers_the_far_energy_on_a_fixed_seed():
     assert E1 < ff.energy(cut.points)
 
 
-def test_far_field_beside_the_pair_kernel_gives_the_same_set(monkeypatch):
-    """The far field evaluated in a thread while the pair kernel runs, against evaluated in line."""
-    import importlib
-    heck2013 = importlib.import_module("bnsampler.methods.heck2013")
-    kw = dict(seed=3, profile="fast", r_cut=3.0, far_field="nufft", far_k=3.0, max_iterations=60, far_refresh=0.3)
-    runs = []
-    for beside in (True, False):
-        monkeypatch.setattr(heck2013, "FAR_BESIDE", beside)
-        runs.append(synthesize(spectra.StepSpectrum(1.0), 2048, **kw))
-    a, b = runs
-    assert np.array_equal(a.points, b.points) and a.energy == b.energy
-    assert a.params["far_evaluations"] == b.params["far_evaluations"] < a.iterations + 1
-
-
 def test_mode_passes_match_their_numpy_formulas():
     """The numba passes over the modes (ring means; gradient coefficients) against numpy."""
     n, target = 300, spectra.SinglePeakSpectrum()

@@ -20,9 +20,7 @@ against a direct sum and a numba kernel is measured in eval/results/synthesis/fa
 
 `FarField` holds the plans and the ring tables of one run; `far_power_target` gives a target's
 P_t (a Spectrum's ``power``), or None for a g_t given as a callable or a table. The passes over
-the modes between the two transforms (ring means, coefficients) are one numba kernel each, and
-every call releases the GIL, so the synthesis evaluates the far field in a thread beside the
-near field's pair kernel (`bnsampler.methods.heck2013`).
+the modes between the two transforms (ring means, coefficients) are one numba kernel each.
 """
 from __future__ import annotations
 
@@ -37,10 +35,10 @@ from ..units import nu_hex
 __all__ = ["FarField", "far_power_target", "ring_tables"]
 
 UPSAMPLING = 1.25  # finufft's upsampling factor, measured in eval/results/synthesis/farfield_nufft.md
-# finufft's threads: one; two gain little wall time and cost as much CPU (farfield_nufft.md), and
-# the synthesis runs the transforms beside the two-threaded pair kernel.
-THREADS = 1
-_JIT = dict(nogil=True, cache=True, error_model="numpy")
+# finufft's threads: 0 = all cores (finufft's default); two take 0.67-0.81x the wall time of one
+# at the same CPU time on two cores (farfield_nufft.md).
+THREADS = 0
+_JIT = dict(cache=True, error_model="numpy")
 
 
 @nb.njit(**_JIT)
@@ -107,12 +105,12 @@ class FarField:
         finufft's relative tolerance.
     decay : float
         Ring weight exponent: ring ``rho`` weighs ``m_rho (nu_hex / rho)^decay``.
-    threads : int
-        finufft's threads.
+    threads : int, optional
+        finufft's threads (default `THREADS`).
     """
 
     def __init__(self, n: int, power: Callable, k_max: float, eps: float = 1e-6, decay: float = 2.0,
-                 threads: int = THREADS):
+                 threads: int | None = None):
         import finufft  # imported with the far field only
         self.n = int(n)
         self.k_abs = float(k_max) * nu_hex(self.n)
@@ -138,7 +136,7 @@ class FarField:
         # upsampling 1.25, not 2: the smaller FFT outweighs the wider kernel at every size measured;
         # 2 where the tolerance is below what 1.25 reaches (finufft: about 1e-8)
         up = UPSAMPLING if eps >= 1e-8 else 2.0
-        kw = dict(eps=eps, dtype="complex128", upsampfac=up, nthreads=int(threads))
+        kw = dict(eps=eps, dtype="complex128", upsampfac=up, nthreads=int(THREADS if threads is None else threads))
         self._p1 = finufft.Plan(1, shape, 1, isign=-1, **kw)
         self._p2 = finufft.Plan(2, shape, 1, isign=1, **kw)
         self._ones = np.ones(self.n, dtype=np.complex128)

@@ -39,7 +39,6 @@ geometric mean of E and the far field's rms ring deviation. ``"auto"`` takes it 
 from __future__ import annotations
 
 import math
-from concurrent.futures import ThreadPoolExecutor
 from typing import Callable
 
 import numpy as np
@@ -53,7 +52,6 @@ from .common import DEFAULTS, PROFILES, SynthesisError, SynthesisResult, Progres
 __all__ = ["heck2013"]
 
 FAR_EPS = 1e-6  # finufft tolerance of the far field (a relative error far below the forces' own)
-FAR_BESIDE = True  # evaluate the far field in a thread beside the pair kernel (the same result)
 
 
 def _checks(p: dict) -> list:
@@ -135,7 +133,7 @@ def heck2013(target, n: int, *, seed: int = 0, init: np.ndarray | None = None,
             common.resolve_far_field(n, "nufft", p["r_cut"], power is not None)
         return _finished(target, n, p, opts, seed=seed, init=init, callback=callback,
                          allow_unrealizable=allow_unrealizable, constrain=constrain, profile=profile)
-    nb_all = p["n_bins"]
+    nb_all, dtype = p["n_bins"], np.dtype(p["dtype"])
     n_bins, r_max = common.cutoff_bins(n, nb_all, p["r_cut"])
     n, rng, r, g_t, pts = common.prepare(target, n, seed=seed, init=init,
                                          allow_unrealizable=allow_unrealizable, n_bins=n_bins,
@@ -151,19 +149,7 @@ def heck2013(target, n: int, *, seed: int = 0, init: np.ndarray | None = None,
         return float(np.sqrt(np.sum((g - g_t) ** 2))), (G - G_t) * w
 
     clock = common.Clock(p["time_budget"])
-    far = _Far(n, power, p, beside=FAR_BESIDE) if p["far_field"] else None
-    try:
-        return _descend(p, n, n_bins, r_max, pts, far, energy_and_f, clock, seed=seed, callback=callback,
-                        constrain=constrain, profile=profile, target=target)
-    finally:
-        if far is not None:
-            far.close()
-
-
-def _descend(p, n, n_bins, r_max, pts, far, energy_and_f, clock, *, seed, callback, constrain, profile,
-             target) -> SynthesisResult:
-    """The descent of `heck2013` from ``pts``: the loop, the last move's score, the result."""
-    dtype = np.dtype(p["dtype"])
+    far = _Far(n, power, p) if p["far_field"] else None
     step_scale = 1.0 / math.sqrt(n)
     E_near, f = energy_and_f(kernels.pair_histogram(pts, n_bins, r_max))
     E = far.score(E_near, pts, 0.0) if far else E_near
@@ -171,8 +157,6 @@ def _descend(p, n, n_bins, r_max, pts, far, energy_and_f, clock, *, seed, callba
     T, stuck, it = p["t_start"], 0, 0
     history = []
     while T >= p["t_min"] and (p["max_iterations"] is None or it < p["max_iterations"]) and not clock.out():
-        if far is not None and it > 0:
-            far.start(pts, T * step_scale)
         F, hist = kernels.forces_and_histogram(pts, f, r_max, dtype=dtype)
         if it > 0:  # hist is of the current positions: it scores the previous move
             E_near, f = energy_and_f(hist)
@@ -219,44 +203,23 @@ class _Far:
     """The far field of one run: refreshed once the points may have moved ``far_refresh / k_max``.
 
     The score of a state is the geometric mean of the near energy and the far field's rms ring
-    deviation ``sqrt(E_far)``, so a relative gain in either counts the same. `start` begins an
-    evaluation that the next `score` will need in a thread (``beside``), so that it runs while
-    the pair kernel does; the result is the same as evaluating it in `score`.
+    deviation ``sqrt(E_far)``, so a relative gain in either counts the same.
     """
 
-    def __init__(self, n: int, power, p: dict, beside: bool = True):
+    def __init__(self, n: int, power, p: dict):
         self.ff = farfield.FarField(n, power, p["far_k"], eps=FAR_EPS)
         self.limit = p["far_refresh"] / self.ff.k_abs
         self.moved = math.inf
         self.E_far = math.nan
         self.gradient = None
-        self._pool = ThreadPoolExecutor(1, thread_name_prefix="far-field") if beside else None
-        self._pending = None
-
-    def _due(self, moved: float) -> bool:
-        return self.moved + moved >= self.limit or self.gradient is None
-
-    def start(self, pts: np.ndarray, moved: float) -> None:
-        """Begin the evaluation at ``pts`` if ``score(., pts, moved)`` will need it."""
-        if self._pool is not None and self._pending is None and self._due(moved):
-            self._pending = (pts, self._pool.submit(self.ff.energy_and_gradient, pts))
 
     def score(self, E_near: float, pts: np.ndarray, moved: float) -> float:
         """``moved``: the bound on any point's move since the last call (T / sqrt(n))."""
-        if self._due(moved):
-            pending, self._pending = self._pending, None
-            got = pending[1].result() if pending is not None else None  # never two evaluations at once
-            self.E_far, self.gradient = got if pending is not None and pending[0] is pts else \
-                self.ff.energy_and_gradient(pts)
+        self.moved += moved
+        if self.moved >= self.limit or self.gradient is None:
+            self.E_far, self.gradient = self.ff.energy_and_gradient(pts)
             self.moved = 0.0
-        else:
-            self.moved += moved
         return math.sqrt(E_near * math.sqrt(self.E_far))
-
-    def close(self) -> None:
-        if self._pool is not None:
-            self._pool.shutdown(wait=True)
-            self._pool = None
 
 
 def _finished(target, n: int, p: dict, opts: dict, *, seed, init, callback, allow_unrealizable, constrain,

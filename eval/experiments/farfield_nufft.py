@@ -10,8 +10,7 @@ one type 2) against the same evaluation with a two-column type 2 (one column per
 component, `two_column_gradient`), with the largest relative difference of the two gradients.
 Best of ``--repeats`` wall seconds; the machine line records the load.
 
-The second table chooses finufft's threads and tolerance for the synthesis (`farfield.THREADS`,
-`heck2013.FAR_EPS`): one evaluation's wall and CPU seconds on a partly converged step set (a
+The second table measures finufft's threads and tolerance (`farfield.THREADS`, `heck2013.FAR_EPS`): one evaluation's wall and CPU seconds on a partly converged step set (a
 short synthesis, so that the low frequencies carry the small power they have in a run), and its
 error against an evaluation at tolerance 1e-12: the gradient's (max abs difference over max abs)
 and the ring means' (the largest relative difference of a ring mean ``Pbar_rho``).
@@ -64,7 +63,7 @@ def _best_wall_cpu(fn, repeats: int) -> tuple[float, float]:
 
 
 #: the settings the second table compares: (finufft threads, tolerance)
-SETTINGS = ((2, 1e-6), (1, 1e-6), (1, 1e-5), (1, 1e-4), (1, 1e-3))
+SETTINGS = ((2, 1e-6), (1, 1e-6), (2, 1e-5), (2, 1e-4), (2, 1e-3))
 
 
 def settings_rows(n: int, far_k: float, repeats: int) -> list[tuple]:
