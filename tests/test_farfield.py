@@ -174,3 +174,17 @@ def test_far_route_runs_for_tabulated_and_dual_targets():
         assert res.params["route"] == "cells+far" and np.isfinite(res.points).all()
         ff = spectral.FarField(n, target.power, 3.0)
         assert ff.energy(res.points) < ff.energy(np.random.default_rng(1).random((n, 2)))
+
+
+def test_benchmark_reference_evaluations_agree_with_the_library():
+    """farfield_nufft's two references (a two-column type 2; the mode passes in numpy) give the
+    library's E_far and gradient, so the timings there compare the same computation."""
+    from eval.experiments.farfield_nufft import numpy_passes_gradient, two_column_gradient
+    n = 700
+    p = np.random.default_rng(11).random((n, 2))
+    ff = spectral.FarField(n, spectra.StepSpectrum(1.0).power, 3.0)
+    E, g = ff.energy_and_gradient(p)
+    E2, g2 = numpy_passes_gradient(ff, p)
+    g3 = two_column_gradient(ff, p)
+    assert E2 == E and np.allclose(g2, g, rtol=0, atol=1e-13 * np.abs(g).max())
+    assert np.allclose(g3, g, rtol=0, atol=1e-9 * np.abs(g).max())

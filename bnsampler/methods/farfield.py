@@ -35,8 +35,8 @@ from ..units import nu_hex
 __all__ = ["FarField", "far_power_target", "ring_tables"]
 
 UPSAMPLING = 1.25  # finufft's upsampling factor, measured in eval/results/synthesis/farfield_nufft.md
-# finufft's threads: 0 = all cores (finufft's default); two take 0.67-0.81x the wall time of one
-# at the same CPU time on two cores (farfield_nufft.md).
+# finufft's threads: 0 = all cores (finufft's default); on two cores two threads take less wall
+# time than one (eval/results/synthesis/farfield_nufft.md).
 THREADS = 0
 _JIT = dict(cache=True, error_model="numpy")
 

@@ -7,7 +7,8 @@ points by finufft's type-1 transform (tolerance 1e-6, upsampling 2 and 1.25) and
 sums (`bnsampler.analysis.periodogram`'s factorised matrix product, BLAS), with their largest
 relative difference; and one far-field evaluation (`FarField.energy_and_gradient`: type 1 plus
 one type 2) against the same evaluation with a two-column type 2 (one column per gradient
-component, `two_column_gradient`), with the largest relative difference of the two gradients.
+component, `two_column_gradient`), with the largest relative difference of the two gradients,
+and against the same evaluation with the passes over the modes in numpy (`numpy_passes_gradient`).
 Best of ``--repeats`` wall seconds; the machine line records the load.
 
 The second table measures finufft's threads and tolerance (`farfield.THREADS`, `heck2013.FAR_EPS`): one evaluation's wall and CPU seconds on a partly converged step set (a
@@ -46,6 +47,22 @@ def two_column_gradient(ff: FarField, points: np.ndarray) -> np.ndarray:
     plan.setpts(*ff._xy)
     c = plan.execute(coef.reshape(2, 2 * K + 1, 2 * K + 1))
     return (-4.0 * np.pi / ff.n) * c.imag.T
+
+
+def numpy_passes_gradient(ff: FarField, points: np.ndarray) -> tuple[float, np.ndarray]:
+    """`FarField.energy_and_gradient` with the passes over the modes in numpy (fancy indexing and
+    ``bincount``) instead of its numba kernels: the reference for what those kernels save."""
+    S = ff.structure_factor(points)
+    s = S.ravel()[ff._idx]
+    Pbar = np.bincount(ff._ring, weights=(s.real ** 2 + s.imag ** 2) / ff.n, minlength=len(ff.m)) / np.maximum(ff.m, 1)
+    d = Pbar - ff.t
+    E = float(np.sum(ff.W * d * d) / ff.M)
+    aS = ((2.0 / ff.M) * d * ff.W / np.maximum(ff.m, 1))[ff._ring] * s
+    coef = np.zeros(S.size, dtype=np.complex128)
+    coef[ff._idx] = aS * (ff._kx + 1j * ff._ky)
+    ff._p2.setpts(*ff._xy)
+    c = ff._p2.execute(coef.reshape(S.shape))
+    return E, (-4.0 * np.pi / ff.n) * np.stack([c.imag, -c.real], axis=1)
 
 
 def _best(fn, repeats: int) -> float:
@@ -127,11 +144,14 @@ def main(argv=None) -> None:
                 Sd = _direct(p, K)
                 err = float(np.abs(S - Sd).max() / np.abs(Sd).max())
             ff = FarField(n, spectra.StepSpectrum(1.0).power, fk)
+            ff.energy_and_gradient(p)  # the mode passes' kernels: compiled or loaded from numba's cache
             t_eval = _best(lambda: ff.energy_and_gradient(p), a.repeats)
             t_two = _best(lambda: two_column_gradient(ff, p), a.repeats)
-            g1, g2 = ff.energy_and_gradient(p)[1], two_column_gradient(ff, p)
+            t_np = _best(lambda: numpy_passes_gradient(ff, p), a.repeats)
+            (E1, g1), g2, (E3, g3) = ff.energy_and_gradient(p), two_column_gradient(ff, p), numpy_passes_gradient(ff, p)
             gdiff = float(np.abs(g1 - g2).max() / np.abs(g2).max())
-            rows.append((n, fk, shape[0] ** 2, res[2.0], res[1.25], t_dir, err, t_eval, t_two, gdiff))
+            npdiff = (abs(E1 - E3) / E3, float(np.abs(g1 - g3).max() / np.abs(g3).max()))
+            rows.append((n, fk, shape[0] ** 2, res[2.0], res[1.25], t_dir, err, t_eval, t_two, gdiff, t_np, *npdiff))
             print(rows[-1], flush=True)
     srows = [r for n in a.settings_sizes for fk in a.far_k if fk <= 3.0 or n <= 65536
              for r in settings_rows(n, fk, a.repeats)]
@@ -144,10 +164,12 @@ def main(argv=None) -> None:
           "seconds (the direct sums: one run). `direct` = the factorised sums of `analysis.periodogram` "
           "(numpy/BLAS matrix products, O(n K)); `rel. diff.` = max |S_nufft - S_direct| / max |S_direct|.", "",
           "| n | far_k (nu_hex) | modes | type 1, upsampling 2 (s) | type 1, upsampling 1.25 (s) | direct (s) | rel. diff. "
-          "| far-field evaluation (s) | with a two-column type 2 (s) | gradient rel. diff. |",
-          "|---|---|---|---|---|---|---|---|---|---|"]
-    for n, fk, m, t2, t125, td, err, te, tt, gd in rows:
-        md.append(f"| {n} | {fk:g} | {m} | {t2:.3f} | {t125:.3f} | {td:.3f} | {err:.1e} | {te:.3f} | {tt:.3f} | {gd:.1e} |")
+          "| far-field evaluation (s) | with a two-column type 2 (s) | gradient rel. diff. "
+          "| with the mode passes in numpy (s; evaluation / this) | E, gradient rel. diff. |",
+          "|---|---|---|---|---|---|---|---|---|---|---|---|"]
+    for n, fk, m, t2, t125, td, err, te, tt, gd, tn, ed, gnd in rows:
+        md.append(f"| {n} | {fk:g} | {m} | {t2:.3f} | {t125:.3f} | {td:.3f} | {err:.1e} | {te:.3f} | {tt:.3f} | {gd:.1e} "
+                  f"| {tn:.3f} ({te / tn:.2f}x) | {ed:.0e}, {gnd:.0e} |")
     md += ["", "## finufft's threads and tolerance in the synthesis", "",
            "One far-field evaluation (type 1, the ring passes, type 2) on a step set after 30 iterations of "
            "its synthesis; best of the repeats (wall) and that run's CPU seconds; errors against tolerance 1e-12: "
