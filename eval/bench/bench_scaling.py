@@ -237,9 +237,11 @@ def _plot(groups, path: Path) -> None:
         for ax, key in zip(axes, ("cpu", "omega", "nu_eff", "low_power")):
             pts = [(n, _mean(g, key)) for n, g in gs if _mean(g, key) is not None]
             if pts:
-                ax.plot(*zip(*pts), mk, label=lab)
+                ax.plot(*zip(*pts), mk, label=f"{lab}, CPU s" if key == "cpu" else lab)
+        pts = [(n, _mean(g, "seconds")) for n, g in gs]
+        axes[0].plot(*zip(*pts), mk, mfc="none", alpha=0.6, label=f"{lab}, wall s")
     axes[1].axhline(0.02, color="gray", lw=0.8, ls=":")
-    for ax, lab in zip(axes, ("CPU seconds (both threads)", "Omega", "nu_eff", "mean P below nu0/2")):
+    for ax, lab in zip(axes, ("seconds per set", "Omega", "nu_eff", "mean P below nu0/2")):
         ax.set_xscale("log")
         ax.set_xlabel("n")
         ax.set_ylabel(lab)
