@@ -188,8 +188,9 @@ def _write(args, out: Path, recs) -> None:
            f"--quality-up-to {args.quality_up_to} --baseline-up-to {args.baseline_up_to}"
            + (f" --cap {args.cap} --cap-sizes {' '.join(map(str, args.cap_sizes))}" if args.cap_sizes else ""))
     md = ["# Synthesis scaling: step blue noise, fast profile, the default route against n", "",
-          f"Machine: {describe()}, shared with other jobs: the 1-minute load average before/after each run is in "
-          "the table (2 cores; a load above 2 stretches wall seconds, CPU seconds much less). No GPU was available "
+          f"Machine: {describe()}; the 1-minute load average before/after each run is in the table (a run's own "
+          "threads make about 2 on 2 cores; a load above that means other jobs, which stretch wall seconds, CPU "
+          "seconds much less). No GPU was available "
           "for this measurement.", f"Command: `{cmd}`.", "",
           "Each run is a fresh process (seconds: the synthesize call; CPU s: process CPU time, both threads; peak "
           "RSS: the process maximum, Python and the libraries included). Means over the seeds; Omega and nu_eff "
