@@ -47,3 +47,10 @@ def test_table_only_keeps_a_cell_of_other_code_with_a_warning_and_drops_other_ro
     assert rec["seconds"] == 1.0 and "other synthesis code" in capsys.readouterr().err
     assert bs.cached_child(_cell(tmp_path, route_digest="x"), 4096, {}, 0, 0, "default", run=False) is None
     assert bs.cached_child(tmp_path / "missing.json", 4096, {}, 0, 0, "default", run=False) is None
+
+
+def test_code_digest_ignores_comments_and_docstrings_but_not_code():
+    src = 'def f(x):\n    """Doc."""\n    return x + 1  # add one\n'
+    assert bs.code_text(src) == bs.code_text("def f(x):\n    return x + 1\n")
+    assert bs.code_text(src) != bs.code_text("def f(x):\n    return x + 2\n")
+    assert bs.code_text('"""Only a docstring."""\n') == bs.code_text("")

@@ -7,10 +7,11 @@ Omega of its radial spectrum (`bnsampler.analysis`, all pairs: O(n^2)). Configur
 default route, and the cell list alone at the same r_cut (``far_field=None``), the baseline of the
 same run. Each finished run is a file under ``OUT/cells``, so an interrupted run resumes; a cell
 records the digest of the synthesis route at its n (`route_digest`) and of the synthesis code
-(`code_digest`) and runs again once either differs (``--table-only`` keeps such a cell and says so).
+(`code_digest`, blind to comments and docstrings) and runs again once either differs (``--table-only`` keeps such a cell and says so).
 """
 from __future__ import annotations
 
+import ast
 import hashlib
 import json
 import math
@@ -75,12 +76,31 @@ def route_digest(n: int) -> str:
 CODE = ("synthesis.py", "methods/*.py", "kernels.py", "rdf.py", "hankel.py", "units.py", "pointset.py", "spectra/*.py")
 
 
+def code_text(source: str) -> str:
+    """The code of a Python source without its comments and docstrings (its syntax tree, dumped).
+
+    >>> code_text("x = 1  # one") == code_text("'Doc.'\\nx = 1")
+    True
+    >>> code_text("x = 1") == code_text("x = 2")
+    False
+    """
+    tree = ast.parse(source)
+    for node in ast.walk(tree):
+        body = getattr(node, "body", None)
+        if (isinstance(node, (ast.Module, ast.ClassDef, ast.FunctionDef, ast.AsyncFunctionDef)) and body
+                and isinstance(body[0], ast.Expr) and isinstance(body[0].value, ast.Constant)
+                and isinstance(body[0].value.value, str)):
+            node.body = body[1:]  # only hashed, never compiled
+    return ast.dump(tree)
+
+
 def code_digest() -> str:
-    """A digest of the synthesis code's source text (`CODE`): a cell made by other code is redone."""
+    """A digest of the synthesis code (`CODE`, comments and docstrings left out): a cell made by
+    other code is redone."""
     root = Path(synthesize.__code__.co_filename).resolve().parent
     h = hashlib.sha256()
     for path in sorted({p for pattern in CODE for p in root.glob(pattern)}):
-        h.update(path.relative_to(root).as_posix().encode() + b"\0" + path.read_bytes())
+        h.update(path.relative_to(root).as_posix().encode() + b"\0" + code_text(path.read_text(encoding="utf-8")).encode())
     return h.hexdigest()[:10]
 
 
