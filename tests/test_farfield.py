@@ -188,3 +188,16 @@ def test_benchmark_reference_evaluations_agree_with_the_library():
     g3 = two_column_gradient(ff, p)
     assert E2 == E and np.allclose(g2, g, rtol=0, atol=1e-13 * np.abs(g).max())
     assert np.allclose(g3, g, rtol=0, atol=1e-9 * np.abs(g).max())
+
+
+@pytest.mark.parametrize("K", [6, 7])
+def test_half_plane_type1_gives_the_upper_half_of_the_full_transform(K):
+    """farfield_nufft's half-plane type 1 (k_y >= 0 by a shift of the strengths) against the full one."""
+    import finufft
+
+    from eval.experiments.farfield_nufft import half_plane_structure_factor
+    p = np.random.default_rng(12).random((300, 2))
+    x, y = 2 * np.pi * p[:, 0], 2 * np.pi * p[:, 1]
+    Sd = _direct_S(p, K)
+    half = finufft.Plan(1, (2 * K + 1, 2 * (-(-K // 2)) + 1), 1, eps=1e-12, isign=-1)
+    assert np.abs(half_plane_structure_factor(half, x, y, K) - Sd[:, K:]).max() < 1e-8 * len(p)

@@ -8,7 +8,9 @@ sums (`bnsampler.analysis.periodogram`'s factorised matrix product, BLAS), with 
 relative difference; and one far-field evaluation (`FarField.energy_and_gradient`: type 1 plus
 one type 2) against the same evaluation with a two-column type 2 (one column per gradient
 component, `two_column_gradient`), with the largest relative difference of the two gradients,
-and against the same evaluation with the passes over the modes in numpy (`numpy_passes_gradient`).
+and against the same evaluation with the passes over the modes in numpy (`numpy_passes_gradient`);
+and the type-1 transform on the half plane k_y >= 0 only (`half_plane_structure_factor`: the
+other half is the conjugate), against the full one.
 Best of ``--repeats`` wall seconds; the machine line records the load.
 
 The second table measures finufft's threads and tolerance (`farfield.THREADS`, `heck2013.FAR_EPS`): one evaluation's wall and CPU seconds on a partly converged step set (a
@@ -47,6 +49,15 @@ def two_column_gradient(ff: FarField, points: np.ndarray) -> np.ndarray:
     plan.setpts(*ff._xy)
     c = plan.execute(coef.reshape(2, 2 * K + 1, 2 * K + 1))
     return (-4.0 * np.pi / ff.n) * c.imag.T
+
+
+def half_plane_structure_factor(plan, x: np.ndarray, y: np.ndarray, K: int) -> np.ndarray:
+    """``S(k)`` for ``0 <= k_y <= K`` only (the rest is ``S(-k) = conj S(k)``), by a type-1 plan of
+    shape ``(2K+1, 2s+1)``, ``s = ceil(K/2)``: strengths ``exp(-i s y)`` shift ``k_y' in [-s, s]``
+    to ``k_y = k_y' + s``. Returns the ``(2K+1, K+1)`` columns ``k_y = 0..K``."""
+    s = -(-K // 2)
+    plan.setpts(x, y)
+    return plan.execute(np.exp(-1j * s * y))[:, :K + 1]
 
 
 def numpy_passes_gradient(ff: FarField, points: np.ndarray) -> tuple[float, np.ndarray]:
@@ -138,6 +149,9 @@ def main(argv=None) -> None:
                 plan = finufft.Plan(1, shape, 1, eps=1e-6, isign=-1, upsampfac=up)
                 res[up] = _best(lambda: (plan.setpts(x, y), plan.execute(one)), a.repeats)
                 S = plan.execute(one)
+            half = finufft.Plan(1, (2 * K + 1, 2 * (-(-K // 2)) + 1), 1, eps=1e-6, isign=-1, upsampfac=UPSAMPLING)
+            t_half = _best(lambda: half_plane_structure_factor(half, x, y, K), a.repeats)
+            half_diff = float(np.abs(half_plane_structure_factor(half, x, y, K) - S[:, K:]).max() / np.abs(S).max())
             t_dir, err = float("nan"), float("nan")
             if n <= a.direct_up_to and fk <= 3.0:
                 t_dir = _best(lambda: _direct(p, K), 1)
@@ -151,7 +165,8 @@ def main(argv=None) -> None:
             (E1, g1), g2, (E3, g3) = ff.energy_and_gradient(p), two_column_gradient(ff, p), numpy_passes_gradient(ff, p)
             gdiff = float(np.abs(g1 - g2).max() / np.abs(g2).max())
             npdiff = (abs(E1 - E3) / E3, float(np.abs(g1 - g3).max() / np.abs(g3).max()))
-            rows.append((n, fk, shape[0] ** 2, res[2.0], res[1.25], t_dir, err, t_eval, t_two, gdiff, t_np, *npdiff))
+            rows.append((n, fk, shape[0] ** 2, res[2.0], res[1.25], t_dir, err, t_eval, t_two, gdiff, t_np, *npdiff,
+                         t_half, half_diff))
             print(rows[-1], flush=True)
     srows = [r for n in a.settings_sizes for fk in a.far_k if fk <= 3.0 or n <= 65536
              for r in settings_rows(n, fk, a.repeats)]
@@ -165,11 +180,12 @@ def main(argv=None) -> None:
           "(numpy/BLAS matrix products, O(n K)); `rel. diff.` = max |S_nufft - S_direct| / max |S_direct|.", "",
           "| n | far_k (nu_hex) | modes | type 1, upsampling 2 (s) | type 1, upsampling 1.25 (s) | direct (s) | rel. diff. "
           "| far-field evaluation (s) | with a two-column type 2 (s) | gradient rel. diff. "
-          "| with the mode passes in numpy (s; evaluation / this) | E, gradient rel. diff. |",
-          "|---|---|---|---|---|---|---|---|---|---|---|---|"]
-    for n, fk, m, t2, t125, td, err, te, tt, gd, tn, ed, gnd in rows:
+          "| with the mode passes in numpy (s; evaluation / this) | E, gradient rel. diff. "
+          "| type 1 on the half plane k_y >= 0 (s; / upsampling 1.25) | its rel. diff. |",
+          "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
+    for n, fk, m, t2, t125, td, err, te, tt, gd, tn, ed, gnd, th, hd in rows:
         md.append(f"| {n} | {fk:g} | {m} | {t2:.3f} | {t125:.3f} | {td:.3f} | {err:.1e} | {te:.3f} | {tt:.3f} | {gd:.1e} "
-                  f"| {tn:.3f} ({te / tn:.2f}x) | {ed:.0e}, {gnd:.0e} |")
+                  f"| {tn:.3f} ({te / tn:.2f}x) | {ed:.0e}, {gnd:.0e} | {th:.3f} ({th / t125:.2f}x) | {hd:.0e} |")
     md += ["", "## finufft's threads and tolerance in the synthesis", "",
            "One far-field evaluation (type 1, the ring passes, type 2) on a step set after 30 iterations of "
            "its synthesis; best of the repeats (wall) and that run's CPU seconds; errors against tolerance 1e-12: "
