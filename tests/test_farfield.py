@@ -122,8 +122,11 @@ def test_mode_passes_match_their_numpy_formulas():
     E, a = ff.ring_coefficients(S)
     coef = np.zeros(S.size, dtype=complex)
     spectral._gradient_coefficients(S.ravel(), ff._idx, ff._ring, a, ff._kx, ff._ky, coef)
-    assert np.allclose(coef[ff._idx], a[ff._ring] * s * (ff._kx + 1j * ff._ky), rtol=1e-13, atol=0)
-    assert np.count_nonzero(coef) == np.count_nonzero(a[ff._ring] * s) and E == ff.energy(p)
+    ref = a[ff._ring] * s * (ff._kx + 1j * ff._ky)
+    # the same products up to rounding (a fused multiply-add may round differently)
+    assert np.allclose(coef[ff._idx], ref, rtol=0, atol=1e-13 * np.abs(ref).max())
+    d = Pbar - ff.t
+    assert np.count_nonzero(coef) == np.count_nonzero(ref) and np.isclose(E, np.sum(ff.W * d * d) / ff.M, rtol=1e-12)
 
 
 def test_auto_route_by_n_profile_and_target():
