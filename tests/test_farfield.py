@@ -196,11 +196,9 @@ def test_benchmark_reference_evaluations_agree_with_the_library():
 @pytest.mark.parametrize("K", [6, 7])
 def test_half_plane_type1_gives_the_upper_half_of_the_full_transform(K):
     """farfield_nufft's half-plane type 1 (k_y >= 0 by a shift of the strengths) against the full one."""
-    import finufft
-
-    from eval.experiments.farfield_nufft import half_plane_structure_factor
+    from eval.experiments.farfield_nufft import half_plane_plan, half_plane_structure_factor
     p = np.random.default_rng(12).random((300, 2))
     x, y = 2 * np.pi * p[:, 0], 2 * np.pi * p[:, 1]
     Sd = _direct_S(p, K)
-    half = finufft.Plan(1, (2 * K + 1, 2 * (-(-K // 2)) + 1), 1, eps=1e-12, isign=-1)
+    half = half_plane_plan(K, eps=1e-12)
     assert np.abs(half_plane_structure_factor(half, x, y, K) - Sd[:, K:]).max() < 1e-8 * len(p)

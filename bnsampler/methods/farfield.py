@@ -156,13 +156,16 @@ class FarField:
 
     def energy(self, points: np.ndarray) -> float:
         """E_far of ``points`` (no gradient)."""
-        d = self.ring_power(self.structure_factor(points)) - self.t
-        return float(np.sum(self.W * d * d) / self.M)
+        return self.ring_energy(self.ring_power(self.structure_factor(points)))[0]
+
+    def ring_energy(self, Pbar: np.ndarray) -> tuple[float, np.ndarray]:
+        """``(E_far, a)`` from the ring means ``Pbar``: ``a[rho] = dE_far / dP(k)`` on ring rho."""
+        d = Pbar - self.t
+        return float(np.sum(self.W * d * d) / self.M), (2.0 / self.M) * d * self.W / np.maximum(self.m, 1)
 
     def ring_coefficients(self, S: np.ndarray) -> tuple[float, np.ndarray]:
-        """``(E_far, a)`` from the structure factor ``S``: ``a[rho] = dE_far / dP(k)`` on ring rho."""
-        d = self.ring_power(S) - self.t
-        return float(np.sum(self.W * d * d) / self.M), (2.0 / self.M) * d * self.W / np.maximum(self.m, 1)
+        """``(E_far, a)`` from the structure factor ``S`` (`ring_energy` of its ring means)."""
+        return self.ring_energy(self.ring_power(S))
 
     def mode_coefficients(self, S: np.ndarray) -> tuple[float, np.ndarray]:
         """``(E_far, a(k) S(k))`` from the structure factor ``S``, over the kept modes (flat)."""

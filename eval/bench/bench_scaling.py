@@ -12,6 +12,7 @@ records the digest of the synthesis route at its n (`route_digest`) and of the s
 from __future__ import annotations
 
 import ast
+import functools
 import hashlib
 import json
 import math
@@ -94,9 +95,10 @@ def code_text(source: str) -> str:
     return ast.dump(tree)
 
 
+@functools.lru_cache(maxsize=None)
 def code_digest() -> str:
     """A digest of the synthesis code (`CODE`, comments and docstrings left out): a cell made by
-    other code is redone."""
+    other code is redone. Read once per process (the sources do not change under a run)."""
     root = Path(synthesize.__code__.co_filename).resolve().parent
     h = hashlib.sha256()
     for path in sorted({p for pattern in CODE for p in root.glob(pattern)}):

@@ -51,10 +51,16 @@ def two_column_gradient(ff: FarField, points: np.ndarray) -> np.ndarray:
     return (-4.0 * np.pi / ff.n) * c.imag.T
 
 
+def half_plane_plan(K: int, eps: float = 1e-6, **opts):
+    """The type-1 plan of `half_plane_structure_factor`: shape ``(2K+1, 2s+1)``, ``s = ceil(K/2)``."""
+    import finufft
+    return finufft.Plan(1, (2 * K + 1, 2 * (-(-K // 2)) + 1), 1, eps=eps, isign=-1, **opts)
+
+
 def half_plane_structure_factor(plan, x: np.ndarray, y: np.ndarray, K: int) -> np.ndarray:
-    """``S(k)`` for ``0 <= k_y <= K`` only (the rest is ``S(-k) = conj S(k)``), by a type-1 plan of
-    shape ``(2K+1, 2s+1)``, ``s = ceil(K/2)``: strengths ``exp(-i s y)`` shift ``k_y' in [-s, s]``
-    to ``k_y = k_y' + s``. Returns the ``(2K+1, K+1)`` columns ``k_y = 0..K``."""
+    """``S(k)`` for ``0 <= k_y <= K`` only (the rest is ``S(-k) = conj S(k)``), by `half_plane_plan`:
+    strengths ``exp(-i s y)`` shift ``k_y' in [-s, s]`` to ``k_y = k_y' + s``. Returns the
+    ``(2K+1, K+1)`` columns ``k_y = 0..K``."""
     s = -(-K // 2)
     plan.setpts(x, y)
     return plan.execute(np.exp(-1j * s * y))[:, :K + 1]
@@ -66,9 +72,8 @@ def numpy_passes_gradient(ff: FarField, points: np.ndarray) -> tuple[float, np.n
     S = ff.structure_factor(points)
     s = S.ravel()[ff._idx]
     Pbar = np.bincount(ff._ring, weights=(s.real ** 2 + s.imag ** 2) / ff.n, minlength=len(ff.m)) / np.maximum(ff.m, 1)
-    d = Pbar - ff.t
-    E = float(np.sum(ff.W * d * d) / ff.M)
-    aS = ((2.0 / ff.M) * d * ff.W / np.maximum(ff.m, 1))[ff._ring] * s
+    E, a = ff.ring_energy(Pbar)
+    aS = a[ff._ring] * s
     coef = np.zeros(S.size, dtype=np.complex128)
     coef[ff._idx] = aS * (ff._kx + 1j * ff._ky)
     ff._p2.setpts(*ff._xy)
@@ -149,7 +154,7 @@ def main(argv=None) -> None:
                 plan = finufft.Plan(1, shape, 1, eps=1e-6, isign=-1, upsampfac=up)
                 res[up] = _best(lambda: (plan.setpts(x, y), plan.execute(one)), a.repeats)
                 S = plan.execute(one)
-            half = finufft.Plan(1, (2 * K + 1, 2 * (-(-K // 2)) + 1), 1, eps=1e-6, isign=-1, upsampfac=UPSAMPLING)
+            half = half_plane_plan(K, upsampfac=UPSAMPLING)
             t_half = _best(lambda: half_plane_structure_factor(half, x, y, K), a.repeats)
             half_diff = float(np.abs(half_plane_structure_factor(half, x, y, K) - S[:, K:]).max() / np.abs(S).max())
             t_dir, err = float("nan"), float("nan")

@@ -77,7 +77,7 @@ def main(argv=None) -> int:
     bands = " / ".join(f"[{x:g}, {y:g})" for x, y in zip(OMEGA_BANDS[:-1], OMEGA_BANDS[1:]))
     md = ["# Finishing the synthesis by a route that sees every pair distance (step, fast profile)", "",
           f"Command: `python -m eval finish --sizes {' '.join(map(str, a.sizes))} --seeds {a.seeds}`. "
-          f"Machine: {describe()}, shared with other jobs (1-minute load average over the row's runs). "
+          f"Machine: {describe()} (1-minute load average over the row's runs in the table). "
           "Each set in a fresh process; CPU s and wall s are the synthesis's (both threads), means over the "
           "seeds; Omega is the mean ± standard deviation of the sets' own Omega (one set: its Omega); `Omega bands` = the share "
           f"of Omega's integral over its ring in the bands {bands} nu_hex; `low P` = mean periodogram "
