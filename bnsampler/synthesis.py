@@ -38,6 +38,7 @@ def synthesize(target, n: int, *, method: str = "heck2013", seed: int = 0,
     ``r_cut`` (forces and E on [0, r_cut d_hex]; None: all pairs), ``dtype``, ``exact_forces``,
     ``start``, ``far_field`` (``"auto"``, ``"nufft"`` or None: the far field in frequency space
     beside a cut-off, `bnsampler.methods.farfield`), ``far_k``, ``far_weight``, ``far_refresh``,
+    ``far_dtype`` (the far field's transform precision, ``"float32"`` or ``"float64"``),
     ``finish`` (None, ``"pairs"`` or ``"far"``: below the temperature ``finish_from`` the run
     goes on by all pairs, or by the far field out to 12 nu_hex, `bnsampler.methods.common.FINISHES`),
     and ``constrain(points)``, which replaces the toroidal wrap after each move. The route taken

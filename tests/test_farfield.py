@@ -63,10 +63,12 @@ def _direct_S(p, K):
     return np.exp(-2j * np.pi * (p[:, 0, None, None] * k[None, :, None] + p[:, 1, None, None] * k[None, None, :])).sum(0)
 
 
-def test_nufft_structure_factor_and_power_match_the_direct_sum():
+@pytest.mark.parametrize("k_max", [2.5, 3.0])  # K odd and even: the half plane's shift differs
+def test_nufft_structure_factor_and_power_match_the_direct_sum(k_max):
     n = 150
     p = np.random.default_rng(3).random((n, 2))
-    ff = spectral.FarField(n, spectra.StepSpectrum(1.0).power, 2.5, eps=1e-12)
+    ff = spectral.FarField(n, spectra.StepSpectrum(1.0).power, k_max, eps=1e-12)
+    assert ff.K % 2 == (1 if k_max == 2.5 else 0)
     S = ff.structure_factor(p)
     Sd = _direct_S(p, ff.K)
     assert np.abs(S - Sd).max() < 1e-8 * n
@@ -111,22 +113,44 @@ def test_far_route_lowers_the_far_energy_on_a_fixed_seed():
 
 
 def test_mode_passes_match_their_numpy_formulas():
-    """The numba passes over the modes (ring means; gradient coefficients) against numpy."""
+    """The numba passes over the half plane (ring means; gradient coefficients on the full grid)
+    against numpy over the full grid."""
     n, target = 300, spectra.SinglePeakSpectrum()
     p = np.random.default_rng(8).random((n, 2))
     ff = spectral.FarField(n, target.power, 2.0)
     S = ff.structure_factor(p)
-    s = S.ravel()[ff._idx]
-    Pbar = np.bincount(ff._ring, weights=np.abs(s) ** 2 / n, minlength=len(ff.m)) / np.maximum(ff.m, 1)
+    keep = ff.ring >= 0
+    Pbar = np.bincount(ff.ring[keep], weights=np.abs(S[keep]) ** 2 / n, minlength=len(ff.m)) / np.maximum(ff.m, 1)
     assert np.allclose(ff.ring_power(S), Pbar, rtol=1e-13, atol=1e-15)
     E, a = ff.ring_coefficients(S)
     coef = np.zeros(S.size, dtype=complex)
-    spectral._gradient_coefficients(S.ravel(), ff._idx, ff._ring, a, ff._kx, ff._ky, coef)
-    ref = a[ff._ring] * s * (ff._kx + 1j * ff._ky)
+    H = np.ascontiguousarray(S[:, ff.K:])
+    spectral._gradient_coefficients(H.ravel(), ff._idx, ff._ring, a, ff._kx, ff._ky, ff._full, ff._mirror, coef)
+    k = np.arange(-ff.K, ff.K + 1)
+    ref = np.where(keep, a[np.maximum(ff.ring, 0)] * S * (k[:, None] + 1j * k[None, :]), 0)
     # the same products up to rounding (a fused multiply-add may round differently)
-    assert np.allclose(coef[ff._idx], ref, rtol=0, atol=1e-13 * np.abs(ref).max())
+    assert np.allclose(coef.reshape(S.shape), ref, rtol=0, atol=1e-13 * np.abs(ref).max())
     d = Pbar - ff.t
     assert np.count_nonzero(coef) == np.count_nonzero(ref) and np.isclose(E, np.sum(ff.W * d * d) / ff.M, rtol=1e-12)
+
+
+@pytest.mark.parametrize("n", [700, 5000])
+def test_float32_far_field_agrees_with_float64_to_its_tolerance(n):
+    """The float32 transforms give E_far and its gradient within a few times finufft's tolerance
+    (relative to E and to the gradient's largest component) of the float64 ones."""
+    p = np.random.default_rng(13).random((n, 2))
+    power = spectra.StepSpectrum(1.0).power
+    f64, f32 = spectral.FarField(n, power, 3.0), spectral.FarField(n, power, 3.0, dtype="float32")
+    assert f32.eps >= spectral.EPS["float32"] and f32._coef.dtype == np.complex64
+    (E, g), (E32, g32) = f64.energy_and_gradient(p), f32.energy_and_gradient(p)
+    assert g32.dtype == np.float64 and np.isfinite(g32).all()
+    assert abs(E32 - E) <= 10 * f32.eps * E and np.abs(g32 - g).max() <= 10 * f32.eps * np.abs(g).max()
+    assert spectral.single_floor(1000) > spectral.single_floor(10) > 0
+
+
+def test_bad_far_dtype_is_refused():
+    with pytest.raises(ValueError, match="dtype"):
+        spectral.FarField(100, spectra.StepSpectrum(1.0).power, 2.0, dtype="float16")
 
 
 def test_auto_route_by_n_profile_and_target():
@@ -151,7 +175,7 @@ def test_auto_route_by_n_profile_and_target():
 
 @pytest.mark.parametrize("opts, name", [
     (dict(far_field="fft"), "far_field"), (dict(far_k=0.0), "far_k"), (dict(far_k="big"), "far_k"), (dict(far_k=40.0), "far_k"),
-    (dict(far_weight=-1.0), "far_weight"), (dict(far_refresh=-0.5), "far_refresh"),
+    (dict(far_weight=-1.0), "far_weight"), (dict(far_refresh=-0.5), "far_refresh"), (dict(far_dtype="half"), "far_dtype"),
     (dict(far_field="nufft", r_cut=None), "far_field"),
 ])
 def test_bad_far_options_name_the_parameter(opts, name):
@@ -180,25 +204,15 @@ def test_far_route_runs_for_tabulated_and_dual_targets():
 
 
 def test_benchmark_reference_evaluations_agree_with_the_library():
-    """farfield_nufft's two references (a two-column type 2; the mode passes in numpy) give the
-    library's E_far and gradient, so the timings there compare the same computation."""
-    from eval.experiments.farfield_nufft import numpy_passes_gradient, two_column_gradient
+    """farfield_nufft's full-plane references (numpy passes with one type 2; a two-column type 2)
+    give the library's half-plane E_far and gradient, so the timings there compare the same computation."""
+    from eval.experiments.farfield_nufft import FullPlane
     n = 700
     p = np.random.default_rng(11).random((n, 2))
-    ff = spectral.FarField(n, spectra.StepSpectrum(1.0).power, 3.0)
+    ff = spectral.FarField(n, spectra.StepSpectrum(1.0).power, 3.0, eps=1e-12)
+    full = FullPlane(ff)
     E, g = ff.energy_and_gradient(p)
-    E2, g2 = numpy_passes_gradient(ff, p)
-    g3 = two_column_gradient(ff, p)
-    assert E2 == E and np.allclose(g2, g, rtol=0, atol=1e-13 * np.abs(g).max())
+    E2, g2 = full.energy_and_gradient(p)
+    g3 = full.two_column_gradient(p)
+    assert abs(E2 - E) <= 1e-9 * E and np.allclose(g2, g, rtol=0, atol=1e-9 * np.abs(g).max())
     assert np.allclose(g3, g, rtol=0, atol=1e-9 * np.abs(g).max())
-
-
-@pytest.mark.parametrize("K", [6, 7])
-def test_half_plane_type1_gives_the_upper_half_of_the_full_transform(K):
-    """farfield_nufft's half-plane type 1 (k_y >= 0 by a shift of the strengths) against the full one."""
-    from eval.experiments.farfield_nufft import half_plane_plan, half_plane_structure_factor
-    p = np.random.default_rng(12).random((300, 2))
-    x, y = 2 * np.pi * p[:, 0], 2 * np.pi * p[:, 1]
-    Sd = _direct_S(p, K)
-    half = half_plane_plan(K, eps=1e-12)
-    assert np.abs(half_plane_structure_factor(half, x, y, K) - Sd[:, K:]).max() < 1e-8 * len(p)

@@ -89,6 +89,7 @@ DEFAULTS: dict[str, Any] = dict(
     far_k="auto",         # far field: modes 0 < |k| <= far_k nu_hex; "auto": `resolve_far_k`
     far_weight=1.0,       # far field: its force's rms relative to the near force's
     far_refresh=0.05,     # far field: recomputed once the points may have moved far_refresh / k_max
+    far_dtype="float32",  # far field: precision of its transforms ("float32" or "float64", `farfield.FarField`)
     finish=None,          # None; "pairs" or "far": below T = finish_from the run goes on by that route (`FINISHES`)
     finish_from=0.01,     # finish: the temperature at which the finishing route takes over
 )

@@ -34,7 +34,9 @@ to the near force as ``F - far_weight (|F| / |G|) G`` (norms over all points), s
 move stays T/sqrt(n). It is recomputed once the points may have moved ``far_refresh / k_max``
 since the last evaluation (the sum of the step bounds T/sqrt(n)), and the state's score is the
 geometric mean of E and the far field's rms ring deviation. ``"auto"`` takes it above
-`common.FAR_FROM` points for targets with a spectrum (`common.resolve_far_field`).
+`common.FAR_FROM` points for targets with a spectrum (`common.resolve_far_field`). Its
+transforms run in ``far_dtype`` (float32 by default: eval/results/synthesis/farfield_nufft.md
+for the time and error, farfield_route.md for what it does to the sets).
 """
 from __future__ import annotations
 
@@ -50,8 +52,6 @@ from . import common, farfield
 from .common import DEFAULTS, PROFILES, SynthesisError, SynthesisResult, Progress
 
 __all__ = ["heck2013"]
-
-FAR_EPS = 1e-6  # finufft tolerance of the far field (a relative error far below the forces' own)
 
 
 def _checks(p: dict) -> list:
@@ -71,6 +71,7 @@ def _checks(p: dict) -> list:
         ("far_k", rr(p["far_k"], 0.0, 16.0, lo_open=True), "'auto' or in (0, 16] (units of nu_hex)"),
         ("far_weight", rr(p["far_weight"], 0.0, 100.0, lo_open=True), "in (0, 100]"),
         ("far_refresh", rr(p["far_refresh"], 0.0, 10.0), "in [0, 10] (0: every iteration)"),
+        ("far_dtype", p["far_dtype"] in farfield.DTYPES, f"one of {list(farfield.DTYPES)}"),
         ("finish", p["finish"] in common.FINISHES, f"one of {list(common.FINISHES)}"),
         ("finish_from", p["finish"] is None or rr(p["finish_from"], p["t_min"], p["t_start"], lo_open=True,
                                                   hi_open=True), "in (t_min, t_start)"),
@@ -207,7 +208,7 @@ class _Far:
     """
 
     def __init__(self, n: int, power, p: dict):
-        self.ff = farfield.FarField(n, power, p["far_k"], eps=FAR_EPS)
+        self.ff = farfield.FarField(n, power, p["far_k"], dtype=p["far_dtype"])
         self.limit = p["far_refresh"] / self.ff.k_abs
         self.moved = math.inf
         self.E_far = math.nan

@@ -4,10 +4,11 @@
 
 One step set per configuration from the same random start (seed): the cell list alone at the
 far route's r_cut, the all pairs (no cut-off), the far field at several mode ranges ``far_k`` (units of nu_hex), refresh
-thresholds and weights, and the ring weight exponent of `bnsampler.methods.farfield.FarField`
+thresholds, weights and transform precision (``far_dtype``), and the ring weight exponent of `bnsampler.methods.farfield.FarField`
 (``decay``: 0 weighs every mode alike, 2 is the library's). Per row: CPU seconds of the
 synthesis, iterations, far-field evaluations, nu_eff and Omega of the set's radial spectrum
-(all pairs) and the mean periodogram power below nu0 / 2. Each row is cached under OUT/cells.
+(all pairs) and the mean periodogram power below nu0 / 2. Each row is cached under OUT/cells
+with the synthesis code's digest (`eval.bench.bench_scaling.code_digest`) and runs again when that differs.
 """
 from __future__ import annotations
 
@@ -24,7 +25,7 @@ from bnsampler.methods.common import FAR_R_CUT
 from bnsampler.synthesis import synthesize
 from bnsampler.units import nu_max
 
-from ..bench.bench_scaling import low_power
+from ..bench.bench_scaling import code_digest, low_power
 from ..harness import fingerprint as fp
 from ..harness.machine import describe
 
@@ -34,11 +35,13 @@ CONFIGS = [
     ("cell list alone", dict(far_field=None, r_cut=FAR_R_CUT), 2.0),
     ("far_k 3, decay 0", dict(_FAR, far_k=3.0), 0.0),
     ("far_k 3", dict(_FAR, far_k=3.0), 2.0),
+    ("far_k 3, far_dtype float64", dict(_FAR, far_k=3.0, far_dtype="float64"), 2.0),
     ("far_k 3, far_weight 3", dict(_FAR, far_k=3.0, far_weight=3.0), 2.0),
     ("far_k 3, far_refresh 0 (every iteration)", dict(_FAR, far_k=3.0, far_refresh=0.0), 2.0),
     ("far_k 3, far_refresh 0.3", dict(_FAR, far_k=3.0, far_refresh=0.3), 2.0),
     ("far_k 6", dict(_FAR, far_k=6.0), 2.0),
     ("far_k 12", dict(_FAR, far_k=12.0), 2.0),
+    ("far_k 12, far_dtype float64", dict(_FAR, far_k=12.0, far_dtype="float64"), 2.0),
     ("far_k 12, far_refresh 0.3", dict(_FAR, far_k=12.0, far_refresh=0.3), 2.0),
 ]
 
@@ -46,14 +49,16 @@ CONFIGS = [
 def _run(n: int, seed: int, opts: dict, decay: float) -> dict:
     init = farfield.FarField.__init__
     defaults = list(init.__defaults__)
-    defaults[-1] = decay   # the ring weight exponent, the last keyword of FarField
+    names = init.__code__.co_varnames[:init.__code__.co_argcount]
+    at = names.index("decay") - (len(names) - len(defaults))  # the ring weight exponent's default
+    defaults[at] = decay
     init.__defaults__ = tuple(defaults)
     try:
         c0, load0 = time.process_time(), os.getloadavg()[0]
         res = synthesize(spectra.StepSpectrum(1.0), n, seed=seed, profile="fast", **opts)
         cpu = time.process_time() - c0
     finally:
-        defaults[-1] = 2.0
+        defaults[at] = 2.0
         init.__defaults__ = tuple(defaults)
     nu, P = analysis.radial_spectrum(res.points)
     return {"cpu": cpu, "wall": res.seconds, "iterations": res.iterations, "route": res.params["route"],
@@ -76,15 +81,17 @@ def main(argv=None) -> None:
         try:
             rec = json.loads(cell.read_text())
         except (FileNotFoundError, json.JSONDecodeError):
+            rec = None
+        if rec is None or rec.get("code_digest") != code_digest():  # made by other synthesis code: run again
             if a.only and label not in a.only:
                 continue
-            rec = _run(a.n, a.seed, opts, decay)
+            rec = {**_run(a.n, a.seed, opts, decay), "code_digest": code_digest()}
             write_text(cell, json.dumps(rec))
         print(label, rec, flush=True)
         rows.append((label, rec))
     md = [f"# The far-field route's knobs (step, fast profile, n = {a.n}, seed {a.seed})", "",
-          f"Machine: {describe()}, shared with other jobs (1-minute load average before/after each row below; "
-          "CPU seconds are less load-dependent than wall seconds). Command: "
+          f"Machine: {describe()}; the 1-minute load average before/after each row is in the table (a run's own "
+          "threads make about 2 on 2 cores; more means other jobs, which stretch wall seconds, CPU seconds much less). Command: "
           f"`python -m eval.experiments.farfield_route --n {a.n} --seed {a.seed}`. One set per row from the same "
           "random start; Omega's seed spread at this n is in synthesis_scaling.md. decay = the ring weight "
           "exponent (weights m_rho (nu_hex / rho)^decay); `low P` = mean periodogram power over 0 < |k| < nu0/2.", "",
