@@ -54,3 +54,16 @@ def test_code_digest_ignores_comments_and_docstrings_but_not_code():
     assert bs.code_text(src) == bs.code_text("def f(x):\n    return x + 1\n")
     assert bs.code_text(src) != bs.code_text("def f(x):\n    return x + 2\n")
     assert bs.code_text('"""Only a docstring."""\n') == bs.code_text("")
+
+
+def test_code_cell_reuses_a_record_of_the_current_code_and_remakes_one_of_other_code(tmp_path):
+    cell, calls = tmp_path / "c.json", []
+
+    def make():
+        calls.append(1)
+        return {"x": len(calls)}
+
+    assert bs.code_cell(cell, make) == {"x": 1, "code_digest": bs.code_digest()}
+    assert bs.code_cell(cell, make)["x"] == 1 and len(calls) == 1       # reused
+    cell.write_text(json.dumps({"x": 7, "code_digest": "other"}))
+    assert bs.code_cell(cell, make)["x"] == 2 and len(calls) == 2       # other code: made again

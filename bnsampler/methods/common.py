@@ -110,7 +110,8 @@ ALL_PAIRS_UP_TO = 18432
 # target with a spectrum takes the cell list at FAR_R_CUT d_hex plus the far field, chosen from
 # eval/results/synthesis/farfield_route.md; targets without one (a table of g_t) keep the route above.
 # FAR_FROM is ALL_PAIRS_UP_TO: up to there all pairs reach a lower Omega than the far field at any
-# far_k in no more time (the "all pairs" and "far_k 12" rows of farfield_route.md).
+# far_k (the "all pairs" and "far_k 12" rows of farfield_route.md, over seeds in its second table),
+# and every shipped table and tile study is made with all pairs.
 FAR_FROM = ALL_PAIRS_UP_TO
 FAR_R_CUT = 6.0
 # far_k "auto": up to ALL_PAIRS_UP_TO points (where the far field runs only when asked for) the

@@ -22,6 +22,7 @@ import subprocess
 import sys
 import time
 from pathlib import Path
+from typing import Callable
 
 import numpy as np
 
@@ -122,6 +123,19 @@ def child(n: int, opts: dict, seed: int, quality_up_to: int) -> None:
         rec.update(nu_eff=analysis.nu_eff(nu, P, n), omega=analysis.omega(nu, P, n),
                    omega_bands=omega_bands(nu, P, n))
     print(json.dumps(rec))
+
+
+def code_cell(cell: Path, make: Callable[[], dict]) -> dict:
+    """The record cached in ``cell`` if the current synthesis code (`code_digest`) made it, else
+    ``make()``, stamped with that digest and written to ``cell``."""
+    try:
+        rec = json.loads(cell.read_text())
+    except (FileNotFoundError, json.JSONDecodeError):
+        rec = None
+    if rec is None or rec.get("code_digest") != code_digest():
+        rec = {**make(), "code_digest": code_digest()}
+        write_text(cell, json.dumps(rec))
+    return rec
 
 
 def cached_child(cell: Path, n: int, opts: dict, seed: int, quality_up_to: int, label: str, *,

@@ -1,6 +1,6 @@
 """The far-field route's knobs at one n: what each costs and what it buys (step, fast profile).
 
-    python -m eval.experiments.farfield_route [--n 16384] [--seed 0] [--out DIR]
+    python -m eval.experiments.farfield_route [--n 16384] [--seed 0] [--spread-seeds 1 2 3] [--out DIR]
 
 One step set per configuration from the same random start (seed): the cell list alone at the
 far route's r_cut, the all pairs (no cut-off), the far field at several mode ranges ``far_k`` (units of nu_hex), refresh
@@ -8,15 +8,17 @@ thresholds, weights and transform precision (``far_dtype``), and the ring weight
 (``decay``: 0 weighs every mode alike, 2 is the library's). Per row: CPU seconds of the
 synthesis, iterations, far-field evaluations, nu_eff and Omega of the set's radial spectrum
 (all pairs) and the mean periodogram power below nu0 / 2. Each row is cached under OUT/cells
-with the synthesis code's digest (`eval.bench.bench_scaling.code_digest`) and runs again when that differs.
+with the synthesis code's digest (`eval.bench.bench_scaling.code_cell`) and runs again when that
+differs. ``--spread-seeds`` adds a table of Omega over more seeds for the `SPREAD` configurations.
 """
 from __future__ import annotations
 
 import argparse
-import json
 import os
 import time
 from pathlib import Path
+
+import numpy as np
 
 from bnsampler import analysis, spectra
 from bnsampler.atomic import write_text
@@ -25,7 +27,7 @@ from bnsampler.methods.common import FAR_R_CUT
 from bnsampler.synthesis import synthesize
 from bnsampler.units import nu_max
 
-from ..bench.bench_scaling import code_digest, low_power
+from ..bench.bench_scaling import code_cell, low_power
 from ..harness import fingerprint as fp
 from ..harness.machine import describe
 
@@ -67,26 +69,47 @@ def _run(n: int, seed: int, opts: dict, decay: float) -> dict:
             "load": [load0, os.getloadavg()[0]]}
 
 
+#: the configurations whose Omega the second table gives over more seeds (``--spread-seeds``)
+SPREAD = ("far_k 3", "far_k 3, far_dtype float64", "far_k 12", "far_k 12, far_dtype float64")
+
+
+def _spread_md(a, configs: dict, rows, cell_of) -> list[str]:
+    """The second table: Omega of each `SPREAD` configuration over the seed and ``--spread-seeds``."""
+    first = dict(rows)
+    md = ["", f"## Omega over seeds ({', '.join(map(str, [a.seed, *a.spread_seeds]))})", "",
+          "The same configurations from more random starts (one set per seed); wall s = mean over the seeds.", "",
+          "| configuration | Omega per seed | Omega mean ± sd | wall s |", "|---|---|---|---|"]
+    for label in SPREAD:
+        opts, decay = configs[label]
+        recs = [first[label]] + [code_cell(cell_of(label, s), lambda s=s: _run(a.n, s, opts, decay))
+                                 for s in a.spread_seeds]
+        om = np.array([r["omega"] for r in recs])
+        md.append(f"| {label} | {' / '.join(f'{x:.4f}' for x in om)} | {om.mean():.4f} ± {om.std(ddof=1):.4f} | "
+                  f"{np.mean([r['wall'] for r in recs]):.1f} |")
+        print(md[-1], flush=True)
+    return md
+
+
 def main(argv=None) -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--n", type=int, default=16384)
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--only", nargs="*", help="run only these configuration labels")
+    ap.add_argument("--spread-seeds", type=int, nargs="*", default=[], dest="spread_seeds",
+                    help="more seeds for the configurations of SPREAD (their Omega over seeds, a second table)")
     ap.add_argument("--out", default="eval/results/synthesis")
     a = ap.parse_args(argv)
     cells = Path(a.out) / "cells"
+
+    def cell_of(label: str, seed: int) -> Path:
+        return cells / f"farfield_route-n{a.n}-s{seed}-{label.replace(' ', '_').replace(',', '')}.json"
+
     rows = []
     for label, opts, decay in CONFIGS:
-        cell = cells / f"farfield_route-n{a.n}-s{a.seed}-{label.replace(' ', '_').replace(',', '')}.json"
-        try:
-            rec = json.loads(cell.read_text())
-        except (FileNotFoundError, json.JSONDecodeError):
-            rec = None
-        if rec is None or rec.get("code_digest") != code_digest():  # made by other synthesis code: run again
-            if a.only and label not in a.only:
-                continue
-            rec = {**_run(a.n, a.seed, opts, decay), "code_digest": code_digest()}
-            write_text(cell, json.dumps(rec))
+        cell = cell_of(label, a.seed)
+        if a.only and label not in a.only and not cell.exists():
+            continue
+        rec = code_cell(cell, lambda: _run(a.n, a.seed, opts, decay))
         print(label, rec, flush=True)
         rows.append((label, rec))
     md = [f"# The far-field route's knobs (step, fast profile, n = {a.n}, seed {a.seed})", "",
@@ -101,6 +124,8 @@ def main(argv=None) -> None:
         fe = "–" if r["far_evaluations"] is None else r["far_evaluations"]
         md.append(f"| {label} | {r['route']} | {r['cpu']:.1f} | {r['wall']:.1f} | {r['iterations']} | {fe} | {r['nu_eff']:.3f} | "
                   f"{r['omega']:.4f} | {r['low_power']:.2e} | {r['load'][0]:.1f} / {r['load'][1]:.1f} |")
+    if a.spread_seeds:
+        md += _spread_md(a, {label: (opts, decay) for label, opts, decay in CONFIGS}, rows, cell_of)
     md += ["", fp.markdown_line("synthesis", sizes=(a.n,))]
     write_text(Path(a.out) / f"farfield_route{'' if a.n == 16384 else f'_{a.n}'}.md", "\n".join(md) + "\n")
 

@@ -6,12 +6,12 @@ One set per (target, n, route) from the same seed, fast profile: the default rou
 4096 points, the cell list alone (``far_field=None``). Per row: CPU seconds, the route, nu_eff and
 Omega of the radial spectrum (all pairs), and where its peak sits and how high it is against the
 target's own peak (units of nu_max): the preset's parameters are the same at every n, so the
-peak should be too. Each row is cached under OUT/cells.
+peak should be too. Each row is cached under OUT/cells with the synthesis code's digest
+(`eval.bench.bench_scaling.code_cell`) and runs again when that differs.
 """
 from __future__ import annotations
 
 import argparse
-import json
 import os
 import time
 from pathlib import Path
@@ -24,6 +24,7 @@ from bnsampler.methods.common import FAR_R_CUT
 from bnsampler.synthesis import synthesize
 from bnsampler.units import nu_max
 
+from ..bench.bench_scaling import code_cell
 from ..harness import fingerprint as fp
 from ..harness.machine import describe
 
@@ -67,15 +68,11 @@ def main(argv=None) -> None:
         for label, opts in [("default", {})] + ([("cell list alone", {"far_field": None, "r_cut": FAR_R_CUT})]
                                                 if n > 4096 else []):
             cell = cells / f"farfield_targets-single-peak-n{n}-s{a.seed}-{label.replace(' ', '_')}.json"
-            try:
-                rec = json.loads(cell.read_text())
-            except (FileNotFoundError, json.JSONDecodeError):
-                rec = _run(n, a.seed, opts)
-                write_text(cell, json.dumps(rec))
+            rec = code_cell(cell, lambda: _run(n, a.seed, opts))
             print(n, label, rec, flush=True)
             rows.append((n, label, rec))
     md = ["# The far-field route on single-peak blue noise (Fig. 5e-paper)", "",
-          f"Machine: {describe()}, shared (1-minute load before/after each row). Command: "
+          f"Machine: {describe()} (1-minute load before/after each row). Command: "
           f"`python -m eval.experiments.farfield_targets --sizes {' '.join(map(str, a.sizes))} --seed {a.seed}`. "
           "One set per row, fast profile; the preset's parameters (nu0, p0, sigma at 4096 points) at every n. "
           "Peak: the largest value of the set's radial spectrum on 0.5-3 nu_max, against the target's.", "",
