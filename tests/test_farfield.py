@@ -148,6 +148,29 @@ def test_float32_far_field_agrees_with_float64_to_its_tolerance(n):
     assert spectral.single_floor(1000) > spectral.single_floor(10) > 0
 
 
+@pytest.mark.parametrize("dtype", ["float32", "float64"])
+def test_far_field_is_bit_reproducible(dtype):
+    """Repeated evaluations on the same points give the same bits, on every thread count of the
+    type 2 (a multithreaded type 1 changed about one call in ten at 40000 points on two cores,
+    so 40 calls would all agree by chance with probability below 2 %)."""
+    n = 40000
+    p = np.random.default_rng(5).random((n, 2))
+    ff = spectral.FarField(n, spectra.StepSpectrum(1.0).power, 3.0, dtype=dtype)
+    S, (E, g) = ff.structure_factor(p), ff.energy_and_gradient(p)
+    for _ in range(20):
+        assert np.array_equal(ff.structure_factor(p), S)
+        E2, g2 = ff.energy_and_gradient(p)
+        assert E2 == E and np.array_equal(g2, g)
+
+
+def test_far_route_synthesis_is_a_function_of_its_seed():
+    n = common.FAR_FROM + 1024
+    runs = [synthesize(spectra.StepSpectrum(1.0), n, seed=s, profile="fast", max_iterations=25) for s in (4, 4, 5)]
+    assert runs[0].params["route"] == "cells+far"
+    np.testing.assert_array_equal(runs[0].points, runs[1].points)
+    assert not np.array_equal(runs[0].points, runs[2].points)
+
+
 def test_bad_far_dtype_is_refused():
     with pytest.raises(ValueError, match="dtype"):
         spectral.FarField(100, spectra.StepSpectrum(1.0).power, 2.0, dtype="float16")

@@ -39,9 +39,13 @@ from ..units import nu_hex
 __all__ = ["FarField", "far_power_target", "ring_tables", "single_floor", "DTYPES", "EPS"]
 
 UPSAMPLING = 1.25  # finufft's upsampling factor, measured in eval/results/synthesis/farfield_nufft.md
-# finufft's threads: 0 = all cores (finufft's default); on two cores two threads take less wall
-# time than one (eval/results/synthesis/farfield_nufft.md).
+# finufft's threads for the type-2 transform: 0 = all cores (finufft's default); on two cores two
+# threads take less wall time than one (eval/results/synthesis/farfield_nufft.md). The type-1
+# transform runs on one thread: finufft's threads add their subgrids in the order they finish, so
+# the structure factor's rounding, and through the annealing the whole set, would change from run
+# to run; on one thread a seed gives the same set every time.
 THREADS = 0
+TYPE1_THREADS = 1
 DTYPES = {"float64": "complex128", "float32": "complex64"}  # transform precision -> finufft dtype
 # finufft tolerance per precision: double far below the forces' own error; single at what finufft
 # reaches in float32 with upsampling 1.25 (eval/results/synthesis/farfield_nufft.md)
@@ -129,7 +133,8 @@ class FarField:
     decay : float
         Ring weight exponent: ring ``rho`` weighs ``m_rho (nu_hex / rho)^decay``.
     threads : int, optional
-        finufft's threads (default `THREADS`).
+        finufft's threads for the type-2 transform (default `THREADS`); the type-1 transform
+        runs on `TYPE1_THREADS` (one), so that a set is a pure function of its seed.
     dtype : {"float64", "float32"}
         Precision of the transforms (coordinates and structure factor); sums over the modes are
         taken in float64 either way.
@@ -176,7 +181,7 @@ class FarField:
         kw = dict(eps=self.eps, dtype=cdt.name, upsampfac=up, nthreads=int(THREADS if threads is None else threads))
         # type 1 on (2K+1, K+1) modes with k_y shifted by s: strengths exp(-i s y), k_y = k_y' + s
         self._shift = (K + 1) // 2
-        self._p1 = finufft.Plan(1, (2 * K + 1, K + 1), 1, isign=-1, **kw)
+        self._p1 = finufft.Plan(1, (2 * K + 1, K + 1), 1, isign=-1, **{**kw, "nthreads": TYPE1_THREADS})
         self._p2 = finufft.Plan(2, kk.shape, 1, isign=1, **kw)
         self._strengths = np.empty(self.n, dtype=cdt)
         self.evaluations = 0

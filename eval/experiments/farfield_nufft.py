@@ -14,7 +14,7 @@ relative difference of E and of the gradient. Best of ``--repeats`` wall seconds
 line records the load.
 
 The second table measures finufft's threads, tolerance and precision (`farfield.THREADS`,
-`farfield.EPS`, the synthesis option ``far_dtype``): one evaluation's wall and CPU seconds on a
+`farfield.TYPE1_THREADS`, `farfield.EPS`, the synthesis option ``far_dtype``): one evaluation's wall and CPU seconds on a
 finished step set (the default synthesis, so the low frequencies carry the small power they end
 with), and its error against a float64 evaluation at tolerance 1e-12: the gradient's (max abs
 difference over max abs) and the ring means' (the largest relative difference of a ring mean).
@@ -31,6 +31,7 @@ import numpy as np
 
 from bnsampler import spectra
 from bnsampler.atomic import write_text
+from bnsampler.methods import farfield
 from bnsampler.methods.farfield import UPSAMPLING, FarField
 from bnsampler.units import nu_hex
 
@@ -52,7 +53,7 @@ class FullPlane:
         self.kx = np.broadcast_to(k[:, None], shape).ravel()[self.idx]
         self.ky = np.broadcast_to(k[None, :], shape).ravel()[self.idx]
         kw = dict(eps=ff.eps, upsampfac=UPSAMPLING if ff.eps >= 1e-8 else 2.0)
-        self.p1 = finufft.Plan(1, shape, 1, isign=-1, **kw)
+        self.p1 = finufft.Plan(1, shape, 1, isign=-1, **kw, nthreads=farfield.TYPE1_THREADS)
         self.p2 = finufft.Plan(2, shape, 1, isign=1, **kw)
         self.p22 = finufft.Plan(2, shape, 2, isign=1, **kw)
 
@@ -101,13 +102,16 @@ def _best_wall_cpu(fn, repeats: int) -> tuple[float, float]:
     return best
 
 
-#: the settings the second table compares: (finufft threads, precision, tolerance; None: `farfield.EPS`)
-SETTINGS = ((2, "float64", None), (1, "float64", None), (2, "float64", 1e-4), (2, "float64", 1e-3),
-            (2, "float32", None), (1, "float32", None), (2, "float32", 1e-3))
+#: the settings the second table compares: (finufft threads of the type 2, of the type 1, precision,
+#: tolerance; None: `farfield.EPS`); the library's are (2, 1, ..., None)
+SETTINGS = ((2, 1, "float64", None), (1, 1, "float64", None), (2, 2, "float64", None), (2, 1, "float64", 1e-4),
+            (2, 1, "float64", 1e-3), (2, 1, "float32", None), (1, 1, "float32", None), (2, 2, "float32", None),
+            (2, 1, "float32", 1e-3))
 
 
 def settings_rows(n: int, far_k: float, repeats: int) -> list[tuple]:
-    """``(n, far_k, threads, dtype, eps, wall s, CPU s, gradient err, ring-mean err)`` per `SETTINGS`."""
+    """``(n, far_k, threads, type-1 threads, dtype, eps, wall s, CPU s, gradient err, ring-mean err)``
+    per `SETTINGS`."""
     from bnsampler.synthesis import synthesize
     p = synthesize(spectra.StepSpectrum(1.0), n, seed=0, profile="fast").points
     power = spectra.StepSpectrum(1.0).power
@@ -116,13 +120,17 @@ def settings_rows(n: int, far_k: float, repeats: int) -> list[tuple]:
     P0, g0 = ref.ring_power(S0), ref.energy_and_gradient(p)[1]
     rings = ref.m > 0
     rows = []
-    for threads, dtype, eps in SETTINGS:
-        ff = FarField(n, power, far_k, eps=eps, threads=threads, dtype=dtype)
+    for threads, threads1, dtype, eps in SETTINGS:
+        saved, farfield.TYPE1_THREADS = farfield.TYPE1_THREADS, threads1
+        try:
+            ff = FarField(n, power, far_k, eps=eps, threads=threads, dtype=dtype)
+        finally:
+            farfield.TYPE1_THREADS = saved
         ff.energy_and_gradient(p)
         wall, cpu = _best_wall_cpu(lambda: ff.energy_and_gradient(p), repeats)
         g = ff.energy_and_gradient(p)[1]
         P = ff.ring_power(ff.structure_factor(p))
-        rows.append((n, far_k, threads, dtype, ff.eps, wall, cpu, float(np.abs(g - g0).max() / np.abs(g0).max()),
+        rows.append((n, far_k, threads, threads1, dtype, ff.eps, wall, cpu, float(np.abs(g - g0).max() / np.abs(g0).max()),
                      float((np.abs(P - P0)[rings] / P0[rings]).max())))
         print(rows[-1], flush=True)
     return rows
@@ -206,10 +214,11 @@ def main(argv=None) -> None:
            "limit, `farfield.single_floor`): "
            "`gradient err.` = max |g - g_ref| / max |g_ref|, `ring-mean err.` = max over rings of "
            "|Pbar - Pbar_ref| / Pbar_ref.", "",
-           "| n | far_k (nu_hex) | threads | precision | tolerance | wall s | CPU s | gradient err. | ring-mean err. |",
-           "|---|---|---|---|---|---|---|---|---|"]
-    for n, fk, th, dt, eps, w, c, ge, pe in srows:
-        md.append(f"| {n} | {fk:g} | {th} | {dt} | {eps:.1e} | {w:.3f} | {c:.3f} | {ge:.1e} | {pe:.1e} |")
+           "| n | far_k (nu_hex) | type-2 threads | type-1 threads | precision | tolerance | wall s | CPU s | gradient err. "
+           "| ring-mean err. |",
+           "|---|---|---|---|---|---|---|---|---|---|"]
+    for n, fk, th, th1, dt, eps, w, c, ge, pe in srows:
+        md.append(f"| {n} | {fk:g} | {th} | {th1} | {dt} | {eps:.1e} | {w:.3f} | {c:.3f} | {ge:.1e} | {pe:.1e} |")
     md += ["", fp.markdown_line("none")]
     write_text(Path(a.out) / "farfield_nufft.md", "\n".join(md) + "\n")
 

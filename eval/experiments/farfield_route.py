@@ -115,7 +115,8 @@ def main(argv=None) -> None:
     md = [f"# The far-field route's knobs (step, fast profile, n = {a.n}, seed {a.seed})", "",
           f"Machine: {describe()}; the 1-minute load average before/after each row is in the table (a run's own "
           "threads make about 2 on 2 cores; more means other jobs, which stretch wall seconds, CPU seconds much less). Command: "
-          f"`python -m eval.experiments.farfield_route --n {a.n} --seed {a.seed}`. One set per row from the same "
+          f"`python -m eval.experiments.farfield_route --n {a.n} --seed {a.seed}"
+          + (" --spread-seeds " + " ".join(map(str, a.spread_seeds)) if a.spread_seeds else "") + "`. One set per row from the same "
           "random start; Omega's seed spread at this n is in synthesis_scaling.md. decay = the ring weight "
           "exponent (weights m_rho (nu_hex / rho)^decay); `low P` = mean periodogram power over 0 < |k| < nu0/2.", "",
           "| configuration | route | CPU s | wall s | iterations | far evals | nu_eff | Omega | low P | load |",
