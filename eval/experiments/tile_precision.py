@@ -6,7 +6,8 @@ The 65536-point tiles are synthesized by the cell list plus the far field, whose
 in float32 by default (``far_dtype``). Per precision this builds the base tiles (tile seeds
 ``--tile-seeds``) into its own tile cache, ``OUT/cells/cache_<dtype>``, with ``far_dtype`` set in
 the synthesis profiles, then runs `eval.samplers.tile_size` at ``tile_points=65536`` on that cache
-into ``OUT/<dtype>`` (renders of every tile seed with ``--seeds`` render seeds). The tables' RDF
+into ``OUT/<dtype>`` in a fresh process (renders of every tile seed with ``--seeds`` render
+seeds), whose files are stamped with the precision. The tables' RDF
 repair and stratification match a table of g_t and have no far field, so only the base tiles
 differ. ``OUT/precision.md`` gives Δ = float64 − float32 in dB per cell, ± its standard error
 over tile seeds (a tile seed is the unit of replication, as in the tile-size study).
@@ -17,6 +18,8 @@ import argparse
 import csv
 import math
 import os
+import subprocess
+import sys
 import time
 from contextlib import contextmanager
 from pathlib import Path
@@ -36,23 +39,13 @@ N = 65536
 def _precision(dtype: str, cache: Path):
     """The synthesis profiles' ``far_dtype`` and the tile cache set for the block, then restored."""
     from bnsampler.methods import common
-    from ..samplers import tile_size
     saved = ({k: p["far_dtype"] for k, p in common.PROFILES.items()}, common.DEFAULTS["far_dtype"],
-             os.environ.get("BNSAMPLER_CACHE"), tile_size.stamp)
-    default = saved[1]
-
-    def stamp(sizes, patterns):
-        kw = saved[3](sizes, patterns)
-        if dtype != default:
-            kw["deliberate"] = {**kw["deliberate"], "synthesis": f"far_dtype={dtype}"}
-        return kw
-
+             os.environ.get("BNSAMPLER_CACHE"))
     try:
         for p in common.PROFILES.values():
             p["far_dtype"] = dtype
         common.DEFAULTS["far_dtype"] = dtype
         os.environ["BNSAMPLER_CACHE"] = str(cache)
-        tile_size.stamp = stamp
         yield
     finally:
         for k, v in saved[0].items():
@@ -62,7 +55,17 @@ def _precision(dtype: str, cache: Path):
             os.environ.pop("BNSAMPLER_CACHE", None)
         else:
             os.environ["BNSAMPLER_CACHE"] = saved[2]
-        tile_size.stamp = saved[3]
+
+
+def restamp(folder: Path, old: str, new: str) -> None:
+    """Replace the fingerprint value ``old`` by ``new`` in the tile-size files under ``folder``
+    (its tiles.md, tiles.csv and run.json), which its own process stamped with the defaults."""
+    for name in ("tiles.md", "tiles.csv", "run.json"):
+        path = folder / name
+        text = path.read_text()
+        if old not in text:
+            raise RuntimeError(f"{path} does not carry the fingerprint {old!r}")
+        write_text(path, text.replace(old, new))
 
 
 def _base_patterns(patterns) -> list[str]:
@@ -122,12 +125,20 @@ def main(argv=None) -> str:
     a = build_parser().parse_args(argv)
     builds = {}
     t0 = time.perf_counter()
+    from bnsampler.methods import common
+    kw = tile_size.stamp([N], a.patterns)
     for dtype in DTYPES:
-        with _precision(dtype, a.out / "cells" / f"cache_{dtype}"):
+        cache = a.out / "cells" / f"cache_{dtype}"
+        with _precision(dtype, cache):
             builds[dtype] = _build_tiles(dtype, a.patterns, a.tile_seeds)
-            tile_size.main(["--tiles", str(N), "--patterns", *a.patterns, "--cases", *a.cases,
-                            "--spp", *map(str, a.spp), "--tile-seeds", *map(str, a.tile_seeds),
-                            "--seeds", str(a.seeds), "--no-build", "--out", str(a.out / dtype)])
+        # a fresh process per precision: the sampler keeps its tables in memory once loaded
+        subprocess.run([sys.executable, "-m", "eval", "tile-size", "--tiles", str(N), "--patterns", *a.patterns,
+                        "--cases", *a.cases, "--spp", *map(str, a.spp), "--tile-seeds", *map(str, a.tile_seeds),
+                        "--seeds", str(a.seeds), "--no-build", "--out", str(a.out / dtype)],
+                       env={**os.environ, "BNSAMPLER_CACHE": str(cache)}, check=True)
+        if dtype != common.DEFAULTS["far_dtype"]:
+            marked = {**kw, "deliberate": {**kw["deliberate"], "synthesis": f"far_dtype={dtype}"}}
+            restamp(a.out / dtype, fp.fingerprint(**kw), fp.fingerprint(**marked))
     rows = compare(*(_cells(a.out / d / "tiles.csv") for d in DTYPES))
     cmd = ("python -m eval.experiments.tile_precision --patterns " + " ".join(a.patterns) + " --cases "
            + " ".join(a.cases) + " --spp " + " ".join(map(str, a.spp)) + " --tile-seeds "
@@ -147,7 +158,6 @@ def main(argv=None) -> str:
         for pattern in _base_patterns(a.patterns):
             secs = [r["seconds"] for r in builds[dtype] if r["pattern"] == pattern]
             md.append(f"| {pattern} | {dtype} | {' / '.join(f'{x:.1f}' for x in secs)} |")
-    kw = tile_size.stamp([N], a.patterns)
     kw["deliberate"] = {**kw["deliberate"], "synthesis": "far_dtype=float32/float64"}
     write_text(a.out / "precision.md", fp.stamp_markdown("\n".join(md), **kw))
     print("\n".join(md))
