@@ -152,8 +152,9 @@ def test_frozen_function_follows_film_size_crop_and_spp():
 
 
 def test_spp_without_a_resident_table_is_refused_then_made_resident():
-    """A sample count whose table is not on the device: one clear error inside dr.freeze
-    (uploading cannot be recorded), and after make_resident the frozen render is right."""
+    """A sample count whose table is not on the device (256: its tile is shipped, its table
+    is not): one clear error inside dr.freeze (uploading cannot be recorded), and after
+    make_resident the frozen render is right."""
     out = run('''
     import drjit as dr
     scene = mi.load_string(scene_xml("cornell_small"), res="8", spp="16")
@@ -163,7 +164,7 @@ def test_spp_without_a_resident_table_is_refused_then_made_resident():
         return mi.render(scene, seed=seed, spp=spp)
 
     try:
-        frozen(scene, mi.UInt32(1), 24)
+        frozen(scene, mi.UInt32(1), 256)
         message = None
     except Exception as exc:
         chain, e = [], exc
@@ -172,13 +173,13 @@ def test_spp_without_a_resident_table_is_refused_then_made_resident():
             e = e.__cause__ or e.__context__
         ours = [x for x in chain if isinstance(x, bnsampler.mitsuba.SamplerError)]
         message = str(ours[0]) if ours else repr(chain)
-    bnsampler.mitsuba.make_resident(scene, 24)
-    a = np.array(frozen(scene, mi.UInt32(1), 24))
-    b = np.array(mi.render(scene, seed=1, spp=24))
+    bnsampler.mitsuba.make_resident(scene, 256)
+    a = np.array(frozen(scene, mi.UInt32(1), 256))
+    b = np.array(mi.render(scene, seed=1, spp=256))
     emit(message=message, err=float(np.abs(a - b).max()))
     ''')
     msg = out["message"]
-    assert msg and "\n" not in msg and "sample_count=24" in msg and "make_resident(scene, 24)" in msg, msg
+    assert msg and "\n" not in msg and "sample_count=256" in msg and "make_resident(scene, 256)" in msg, msg
     assert out["err"] < 1e-5
 
 
