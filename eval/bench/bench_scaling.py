@@ -125,13 +125,18 @@ def child(n: int, opts: dict, seed: int, quality_up_to: int) -> None:
     print(json.dumps(rec))
 
 
+def read_record(cell: Path) -> dict | None:
+    """A finished cell's record, or None where it is missing or half-written (then it is redone)."""
+    try:
+        return json.loads(cell.read_text())
+    except (FileNotFoundError, json.JSONDecodeError):
+        return None
+
+
 def code_cell(cell: Path, make: Callable[[], dict]) -> dict:
     """The record cached in ``cell`` if the current synthesis code (`code_digest`) made it, else
     ``make()``, stamped with that digest and written to ``cell``."""
-    try:
-        rec = json.loads(cell.read_text())
-    except (FileNotFoundError, json.JSONDecodeError):
-        rec = None
+    rec = read_record(cell)
     if rec is None or rec.get("code_digest") != code_digest():
         rec = {**make(), "code_digest": code_digest()}
         write_text(cell, json.dumps(rec))
@@ -145,10 +150,7 @@ def cached_child(cell: Path, n: int, opts: dict, seed: int, quality_up_to: int, 
     was made with another route at ``n`` (`route_digest`) or by other code (`code_digest`). With
     ``run`` False nothing runs: a missing cell or one of another route gives None, one made by
     other code is returned with a warning."""
-    try:
-        rec = json.loads(cell.read_text())
-    except (FileNotFoundError, json.JSONDecodeError):
-        rec = None
+    rec = read_record(cell)
     if rec is not None and rec.get("route_digest") == route_digest(n):
         if rec.get("code_digest") == code_digest():
             return rec

@@ -195,6 +195,7 @@ def run_cutoff_cell(n: int, r_cut, seeds: int) -> dict:
 
 def cutoff(args) -> None:
     """Accuracy against time of the cut-off r_cut, against all pairs in the same run."""
+    from .bench_scaling import read_record
     out = Path(args.out)
     cells = out / "cells"
     rows = []
@@ -207,7 +208,7 @@ def cutoff(args) -> None:
             cell = cells / f"cutoff-n{n}-r{rc}-s{seeds}.json"
             done = sorted(cells.glob(f"cutoff-n{n}-r{rc}-s*.json"))  # a finished cell of any seed count
             cell = cell if cell.is_file() or not done or args.redo else done[-1]
-            rec = _read_record(cell)
+            rec = read_record(cell)
             if rec is None and args.table_only:
                 continue
             if rec is None:
@@ -270,14 +271,6 @@ def cutoff(args) -> None:
     w.writeheader()
     w.writerows([{**r, fp.CSV_COLUMN: fp.fingerprint(**stamp)} for r in rows])
     write_text(out / f"{args.table_name}.csv", buf.getvalue())
-
-
-def _read_record(cell: Path) -> dict | None:
-    """A finished cell's record, or None where it is missing or half-written (then it is redone)."""
-    try:
-        return json.loads(cell.read_text())
-    except (FileNotFoundError, json.JSONDecodeError):
-        return None
 
 
 def scaling(args) -> None:

@@ -16,7 +16,6 @@ from __future__ import annotations
 
 import argparse
 import csv
-import math
 import os
 import subprocess
 import sys
@@ -95,17 +94,18 @@ def _cells(path: Path) -> dict:
 
 
 def compare(a: dict, b: dict) -> list[tuple]:
-    """Rows ``(pattern, case, spp, mean_a, mean_b, Δ = b − a, SE)`` over the cells of both.
+    """Rows ``(pattern, case, spp, mean_a, mean_b, Δ = b − a, SE)`` over the cells of both
+    (SE: `eval.samplers.tile_size.delta_se`).
 
     >>> compare({("s", "z", 16): [1.0, 3.0]}, {("s", "z", 16): [2.0, 4.0]})[0][-2:]
     (1.0, 1.4142135623730951)
     """
+    from ..samplers.tile_size import delta_se
     rows = []
     for key in a:
         if key in b:
             x, y = np.asarray(a[key]), np.asarray(b[key])
-            se = math.sqrt(x.var(ddof=1) / len(x) + y.var(ddof=1) / len(y))
-            rows.append((*key, float(x.mean()), float(y.mean()), float(y.mean() - x.mean()), se))
+            rows.append((*key, float(x.mean()), float(y.mean()), float(y.mean() - x.mean()), delta_se(x, y)))
     return rows
 
 
