@@ -40,7 +40,7 @@ FEW = 16  # points of the plan whose execution is the FFT and the deconvolution 
 
 def _plan(ff: FarField, threads: int, **opts):
     import finufft
-    return finufft.Plan(1, (2 * ff.K + 1, ff.K + 1), 1, isign=-1, eps=ff.eps, dtype=ff._strengths.dtype.name,
+    return finufft.Plan(1, (2 * ff.K + 1, ff.K + 1), 1, isign=-1, eps=ff.eps, dtype=farfield.DTYPES[ff.dtype.name],
                         upsampfac=farfield.UPSAMPLING, nthreads=threads, **opts)
 
 
@@ -63,7 +63,7 @@ def rows_for(n: int, far_k: float, repeats: int, dtype: str = "float32") -> tupl
     ff = FarField(n, spectra.StepSpectrum(1.0).power, far_k, dtype=dtype)
     rng = np.random.default_rng(0)
     x, y = (np.ascontiguousarray(2 * np.pi * rng.random(n) - np.pi, dtype=ff.dtype) for _ in range(2))
-    c = np.exp(1j * 2 * np.pi * rng.random(n)).astype(ff._strengths.dtype)
+    c = np.exp(1j * 2 * np.pi * rng.random(n)).astype(farfield.DTYPES[dtype])
     rows = []
     for label, threads, opts in CONFIGS:
         wall, differ = _executions(_plan(ff, threads, **opts(n)), x, y, c, repeats)
